@@ -26,10 +26,11 @@ weights_dir="$venv/share/mtvideo/weights"
 
 log() { printf '[setup] %s\n' "$*" >&2; }
 
+check_imports='import av, cv2, torch, mtvideo.compat as c; c.import_openpifpaf()'
 stamp_value=$(cat "$root/scripts/setup.sh" "$root/pyproject.toml" | sha256sum | cut -d' ' -f1)
 stamp_file="$venv/.mtvideo-setup-stamp"
 if [[ -f "$stamp_file" && "$(cat "$stamp_file")" == "$stamp_value" && -f "$weights_dir/yolo11n-pose.pt" ]] \
-    && "$venv/bin/python" -c "import mtvideo, openpifpaf, torch" 2>/dev/null; then
+    && "$venv/bin/python" -c "$check_imports" 2>/dev/null; then
     log "up to date ($venv)"
     exit 0
 fi
@@ -46,15 +47,16 @@ if ! "$venv/bin/python" -c "import torch, torchvision, sys; sys.exit(torch.__ver
     "${pip[@]}" install --quiet "$torch_pin" "$torchvision_pin"
 fi
 
-if ! "$venv/bin/python" -c "import openpifpaf.functional" 2>/dev/null; then
+have_openpifpaf='import importlib.metadata as m, sys; sys.exit(m.version("openpifpaf") != "0.13.11")'
+if ! "$venv/bin/python" -c "$have_openpifpaf" 2>/dev/null; then
     log "building $openpifpaf_pin from its sdist against the installed torch"
     build=$(mktemp -d)
     trap 'rm -rf "$build"' EXIT
-    "${pip[@]}" download --quiet --no-deps --no-binary :all: --dest "$build" "$openpifpaf_pin"
+    "${pip[@]}" install --quiet numpy
+    "${pip[@]}" download --quiet --no-deps --no-build-isolation --no-binary :all: --dest "$build" "$openpifpaf_pin"
     tar -xzf "$build"/openpifpaf-*.tar.gz -C "$build"
     src=$(find "$build" -maxdepth 1 -type d -name 'openpifpaf-*' | head -n 1)
     sed -i 's/-std=c++17/-std=c++20/g' "$src/setup.py"
-    "${pip[@]}" install --quiet numpy
     "${pip[@]}" install --quiet --no-build-isolation --no-deps "$src"
     "${pip[@]}" install --quiet pysparkling python-json-logger importlib-metadata pillow scipy
 fi
@@ -85,6 +87,6 @@ if "${pip[@]}" show opencv-python >/dev/null 2>&1; then
     "${pip[@]}" install --quiet --force-reinstall --no-deps opencv-python-headless
 fi
 
-"$venv/bin/python" -c "import mtvideo, openpifpaf, torch, cv2, av" >/dev/null
+"$venv/bin/python" -c "$check_imports"
 printf '%s' "$stamp_value" > "$stamp_file"
 log "done: $venv"

@@ -7,15 +7,27 @@ import sys
 from typing import Annotated
 
 import typer
-from rich.console import Console
+from typer.core import TyperGroup
 
 from mtvideo import __version__
+from mtvideo.cli.console import err_console, print_error
 from mtvideo.errors import MtvideoError
 
-err_console = Console(stderr=True, highlight=False, soft_wrap=True)
+
+class _Group(TyperGroup):
+    """Turns an :class:`MtvideoError` from any command into ``error: ...`` and its exit code."""
+
+    def invoke(self, ctx: typer.Context):
+        try:
+            return super().invoke(ctx)
+        except MtvideoError as exc:
+            print_error(exc)
+            raise typer.Exit(exc.exit_code) from None
+
 
 app = typer.Typer(
     name="mtvideo",
+    cls=_Group,
     help="Metric pedestrian trajectories from monocular video (MonoTransmotion).",
     no_args_is_help=True,
     add_completion=False,
@@ -55,24 +67,9 @@ _register_all()
 
 
 def main() -> None:
-    """Console-script entry point: user errors become ``error: ...`` and an exit code."""
+    """Console-script entry point (``mtvideo``)."""
     try:
-        app(standalone_mode=False)
-    except MtvideoError as exc:
-        err_console.print(f"[bold red]error:[/] {exc}", markup=True, highlight=False)
-        sys.exit(exc.exit_code)
-    except typer.Exit as exc:
-        sys.exit(exc.exit_code)
-    except typer.Abort:
-        err_console.print("aborted")
-        sys.exit(130)
+        app()
     except KeyboardInterrupt:
         err_console.print("interrupted")
         sys.exit(130)
-    except Exception as exc:  # click usage errors
-        import click
-
-        if isinstance(exc, click.ClickException):
-            exc.show()
-            sys.exit(exc.exit_code)
-        raise

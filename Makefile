@@ -1,0 +1,22 @@
+# The two README commands: `make demo` and `make test`. Both set everything up first.
+VENV ?= $(or $(MTVIDEO_VENV),.venv)
+BIN := $(VENV)/bin
+export MTVIDEO_VENV := $(abspath $(VENV))
+
+.PHONY: setup demo test lint bench
+
+setup:
+	@bash scripts/setup.sh
+
+demo: setup
+	$(BIN)/mtvideo info examples/campus_walk.mp4 --fps 7
+
+test: setup
+	$(BIN)/python -m pytest
+
+lint: setup
+	$(BIN)/ruff check mtvideo tests benchmarks
+	$(BIN)/ruff format --check mtvideo tests benchmarks
+
+bench: setup
+	$(BIN)/python benchmarks/decode.py

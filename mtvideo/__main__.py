@@ -1,0 +1,5 @@
+"""``python -m mtvideo`` runs the command line."""
+
+from mtvideo.cli import main
+
+main()

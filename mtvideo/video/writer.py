@@ -1,0 +1,128 @@
+"""H.264 MP4 writer (PyAV + libx264).
+
+yuv420p with ``+faststart`` is what browsers and ordinary players accept. yuv420p needs even
+dimensions, so odd-sized frames are padded by one replicated row/column. The file is written under a
+temporary name and renamed when closed without error.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from fractions import Fraction
+from pathlib import Path
+from types import TracebackType
+
+import av
+import numpy as np
+
+from mtvideo.errors import InputError
+
+
+def _rate(fps: float) -> Fraction:
+    """A rational frame rate: 29.97 becomes 30000/1001, 7 stays 7."""
+    for den in (1, 1001, 100, 1000):
+        num = fps * den
+        if abs(num - round(num)) < 1e-6 * den:
+            return Fraction(round(num), den)
+    return Fraction(fps).limit_denominator(100_000)
+
+
+class VideoWriter:
+    """Write RGB frames to an H.264 MP4.
+
+    Args:
+        path: destination ``.mp4``.
+        fps: frame rate (float; kept exact as a fraction).
+        size: (width, height) of the frames that will be written.
+        crf: x264 quality (lower is better; 18 is visually lossless, 23 the default).
+        preset: x264 speed/size trade-off.
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        fps: float,
+        size: tuple[int, int],
+        crf: int = 20,
+        preset: str = "veryfast",
+    ) -> None:
+        self.path = Path(path)
+        width, height = int(size[0]), int(size[1])
+        if width <= 0 or height <= 0:
+            raise ValueError(f"invalid frame size {size}")
+        if not fps > 0:
+            raise ValueError(f"invalid fps {fps}")
+        self.size = (width, height)
+        self._enc_size = (width + width % 2, height + height % 2)
+        if not self.path.parent.is_dir():
+            raise InputError("output folder does not exist", self.path.parent)
+        try:
+            fd, tmp = tempfile.mkstemp(
+                prefix=f".{self.path.stem}.", suffix=".part.mp4", dir=self.path.parent
+            )
+        except OSError as exc:
+            raise InputError(f"cannot write here ({exc.strerror})", self.path.parent) from None
+        os.close(fd)
+        self._tmp = Path(tmp)
+        self._container = av.open(
+            str(self._tmp), mode="w", format="mp4", options={"movflags": "+faststart"}
+        )
+        self._stream = self._container.add_stream("libx264", rate=_rate(fps))
+        self._stream.width, self._stream.height = self._enc_size
+        self._stream.pix_fmt = "yuv420p"
+        self._stream.options = {"crf": str(crf), "preset": preset}
+        self.frames_written = 0
+        self._closed = False
+
+    def write(self, image: np.ndarray) -> None:
+        """Append one (H, W, 3) uint8 RGB frame of the writer's size."""
+        if image.shape[:2] != (self.size[1], self.size[0]) or image.ndim != 3:
+            raise ValueError(
+                f"frame of shape {image.shape} does not match the writer size {self.size}"
+            )
+        pad_w = self._enc_size[0] - self.size[0]
+        pad_h = self._enc_size[1] - self.size[1]
+        if pad_w or pad_h:
+            image = np.pad(image, ((0, pad_h), (0, pad_w), (0, 0)), mode="edge")
+        frame = av.VideoFrame.from_ndarray(np.ascontiguousarray(image, np.uint8), format="rgb24")
+        for packet in self._stream.encode(frame):
+            self._container.mux(packet)
+        self.frames_written += 1
+
+    def close(self) -> None:
+        """Flush the encoder and move the finished file into place."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            for packet in self._stream.encode(None):
+                self._container.mux(packet)
+        finally:
+            self._container.close()
+        os.replace(self._tmp, self.path)
+
+    def abort(self) -> None:
+        """Discard the partial file (used when the work that feeds the writer fails)."""
+        if self._closed:
+            return
+        self._closed = True
+        with contextlib.suppress(Exception):
+            self._container.close()
+        with contextlib.suppress(FileNotFoundError):
+            self._tmp.unlink()
+
+    def __enter__(self) -> VideoWriter:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.abort()
