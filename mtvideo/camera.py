@@ -1,0 +1,250 @@
+"""The camera model: intrinsics, distortion and the pose that ties pixels to a metric ground plane.
+
+Conventions (shared with the model and the simulator):
+
+* camera frame: metres, x right, y down, z forward;
+* world frame: metres, Z up, the ground is Z = 0; ``p_world = R_world_from_cam @ p_cam + C``.
+
+A camera file is JSON with ``K`` (3×3, pixels), optional ``dist`` (OpenCV ``[k1, k2, p1, p2, k3]``),
+optional ``image_size`` ``[width, height]``, and either a full pose (``R_world_from_cam`` 3×3 and
+``camera_center_world_m`` ``[X, Y, Z]``) or a simple one (``height_m``, ``pitch_deg`` down-positive,
+``roll_deg``). With the simple pose, and for the default camera used when no file is given, the
+world frame is camera-centred: X to the right, Y forward (along the optical axis projected on the
+ground), the camera at ``(0, 0, height_m)``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from mtvideo.errors import InputError
+
+#: Horizontal field of view assumed without a camera file: a typical phone or action camera in
+#: its default (non-wide) mode.
+DEFAULT_HFOV_DEG = 60.0
+#: Height assumed without a camera file: a hand-held or head-mounted camera at eye level.
+DEFAULT_HEIGHT_M = 1.6
+
+
+def _rotation_level(pitch_deg: float = 0.0, roll_deg: float = 0.0) -> np.ndarray:
+    """R_world_from_cam for a camera looking along world +Y, pitched down and rolled.
+
+    A level camera maps cam x → world X, cam z → world Y, cam y (down) → world −Z. Pitch (down
+    positive) turns about the camera x axis, roll about the optical axis.
+    """
+    base = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
+    p = math.radians(pitch_deg)
+    r = math.radians(roll_deg)
+    # pitch down: the optical axis tilts towards the ground (camera y/z mix about cam x)
+    pitch = np.array([[1, 0, 0], [0, math.cos(p), math.sin(p)], [0, -math.sin(p), math.cos(p)]])
+    roll = np.array([[math.cos(r), -math.sin(r), 0], [math.sin(r), math.cos(r), 0], [0, 0, 1]])
+    return base @ pitch @ roll
+
+
+@dataclass(frozen=True, eq=False)
+class Camera:
+    """A calibrated (or assumed) pinhole camera with an optional OpenCV distortion.
+
+    Attributes:
+        K: (3, 3) intrinsics in pixels.
+        R_world_from_cam: (3, 3) rotation, camera → world.
+        center_world: (3,) camera centre in world metres.
+        dist: (5,) OpenCV distortion or None.
+        image_size: (width, height) or None.
+        source: where the camera came from (a path, or "default (...)"), for provenance.
+        pose_known: False when the pose is an assumption (default camera).
+    """
+
+    K: np.ndarray
+    R_world_from_cam: np.ndarray
+    center_world: np.ndarray
+    dist: np.ndarray | None = None
+    image_size: tuple[int, int] | None = None
+    source: str = "default"
+    pose_known: bool = True
+    extra: dict = field(default_factory=dict)
+
+    @classmethod
+    def default(
+        cls,
+        image_size: tuple[int, int],
+        hfov_deg: float = DEFAULT_HFOV_DEG,
+        height_m: float = DEFAULT_HEIGHT_M,
+    ) -> Camera:
+        """A level camera at ``height_m`` with square pixels and the given horizontal FOV."""
+        if not 1.0 < hfov_deg < 179.0:
+            raise InputError(f"--hfov must be between 1 and 179 degrees, got {hfov_deg}")
+        w, h = image_size
+        f = (w / 2) / math.tan(math.radians(hfov_deg) / 2)
+        K = np.array([[f, 0, w / 2], [0, f, h / 2], [0, 0, 1]], dtype=np.float64)
+        return cls(
+            K=K,
+            R_world_from_cam=_rotation_level(),
+            center_world=np.array([0.0, 0.0, height_m]),
+            image_size=(int(w), int(h)),
+            source=f"default (level, hfov {hfov_deg:g}°, height {height_m:g} m)",
+            pose_known=False,
+        )
+
+    @classmethod
+    def from_file(cls, path: str | Path, image_size: tuple[int, int] | None = None) -> Camera:
+        """Load a camera JSON file; every problem is an :class:`InputError` naming the key."""
+        path = Path(path)
+        if not path.is_file():
+            raise InputError("camera file not found", path)
+        try:
+            data = json.loads(path.read_text(encoding="utf-8"))
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+            raise InputError(f"camera file is not valid JSON ({exc})", path) from None
+        if not isinstance(data, dict):
+            raise InputError("camera file must hold a JSON object", path)
+        K = _matrix(data, "K", (3, 3), path)
+        if K[0, 0] <= 0 or K[1, 1] <= 0 or K[2, 2] != 1 or np.any(K[2, :2] != 0):
+            raise InputError(
+                "key 'K' is not an intrinsics matrix [[fx,0,cx],[0,fy,cy],[0,0,1]]", path
+            )
+        dist = None
+        if data.get("dist") is not None:
+            dist = _matrix(data, "dist", None, path).reshape(-1)
+            if dist.size not in (4, 5, 8, 12, 14):
+                raise InputError(
+                    f"key 'dist' must have 4, 5, 8, 12 or 14 numbers, got {dist.size}", path
+                )
+        size = None
+        if data.get("image_size") is not None:
+            arr = _matrix(data, "image_size", (2,), path)
+            if np.any(arr <= 0):
+                raise InputError("key 'image_size' must be [width, height] > 0", path)
+            size = (int(arr[0]), int(arr[1]))
+            if image_size is not None and tuple(image_size) != size:
+                raise InputError(
+                    f"key 'image_size' is {size[0]}x{size[1]} but the video is "
+                    f"{image_size[0]}x{image_size[1]}",
+                    path,
+                )
+        if "R_world_from_cam" in data or "camera_center_world_m" in data:
+            R = _matrix(data, "R_world_from_cam", (3, 3), path)
+            if not np.allclose(R @ R.T, np.eye(3), atol=1e-3) or np.linalg.det(R) < 0:
+                raise InputError("key 'R_world_from_cam' is not a rotation matrix", path)
+            C = _matrix(data, "camera_center_world_m", (3,), path)
+        elif "height_m" in data:
+            height = _number(data, "height_m", path)
+            if height <= 0:
+                raise InputError("key 'height_m' must be > 0", path)
+            pitch = _number(data, "pitch_deg", path, default=0.0)
+            roll = _number(data, "roll_deg", path, default=0.0)
+            if not -90 < pitch < 90:
+                raise InputError("key 'pitch_deg' must lie between -90 and 90", path)
+            R = _rotation_level(pitch, roll)
+            C = np.array([0.0, 0.0, height])
+        else:
+            raise InputError(
+                "missing key 'R_world_from_cam' + 'camera_center_world_m' (full pose) or "
+                "'height_m' (simple pose)",
+                path,
+            )
+        return cls(K=K, R_world_from_cam=R, center_world=C, dist=dist, image_size=size,
+                   source=str(path), pose_known=True)  # fmt: skip
+
+    # -- geometry ---------------------------------------------------------------------------
+
+    @property
+    def height_m(self) -> float:
+        return float(self.center_world[2])
+
+    def undistort_pixels(self, uv: np.ndarray) -> np.ndarray:
+        """Map distorted pixel coordinates (..., 2) to ideal pinhole pixels with the same K."""
+        if self.dist is None or not np.any(self.dist):
+            return np.asarray(uv, dtype=np.float64)
+        import cv2
+
+        pts = np.asarray(uv, dtype=np.float64).reshape(-1, 1, 2)
+        out = cv2.undistortPoints(pts, self.K, self.dist, P=self.K)
+        return out.reshape(np.shape(uv))
+
+    def cam_to_world(self, xyz_cam: np.ndarray) -> np.ndarray:
+        """(..., 3) camera-frame points → world points."""
+        return np.asarray(xyz_cam) @ self.R_world_from_cam.T + self.center_world
+
+    def world_to_cam(self, xyz_world: np.ndarray) -> np.ndarray:
+        return (np.asarray(xyz_world) - self.center_world) @ self.R_world_from_cam
+
+    def project(self, xyz_world: np.ndarray, distort: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """World points (..., 3) → pixels (..., 2) and a mask of points in front of the camera."""
+        cam = self.world_to_cam(xyz_world)
+        z = cam[..., 2]
+        front = z > 1e-3
+        safe = np.where(front, z, 1.0)
+        xn = cam[..., 0] / safe
+        yn = cam[..., 1] / safe
+        if distort and self.dist is not None and np.any(self.dist):
+            k = np.zeros(5)
+            k[: min(5, self.dist.size)] = self.dist[:5]
+            r2 = xn**2 + yn**2
+            radial = 1 + k[0] * r2 + k[1] * r2**2 + k[4] * r2**3
+            xd = xn * radial + 2 * k[2] * xn * yn + k[3] * (r2 + 2 * xn**2)
+            yd = yn * radial + k[2] * (r2 + 2 * yn**2) + 2 * k[3] * xn * yn
+            xn, yn = xd, yd
+        u = self.K[0, 0] * xn + self.K[0, 1] * yn + self.K[0, 2]
+        v = self.K[1, 1] * yn + self.K[1, 2]
+        return np.stack([u, v], axis=-1), front
+
+    def pixel_ray_world(self, uv: np.ndarray) -> np.ndarray:
+        """Unit ray directions (..., 3) in the world frame through undistorted pixels."""
+        uv = self.undistort_pixels(uv)
+        ones = np.ones((*np.shape(uv)[:-1], 1))
+        rays = np.concatenate([uv, ones], axis=-1) @ np.linalg.inv(self.K).T
+        rays = rays @ self.R_world_from_cam.T
+        return rays / np.linalg.norm(rays, axis=-1, keepdims=True)
+
+    def ground_point(self, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Intersect pixel rays with the ground Z = 0: world XY (..., 2), mask of valid hits."""
+        rays = self.pixel_ray_world(uv)
+        dz = rays[..., 2]
+        ok = dz < -1e-6
+        t = np.where(ok, -self.center_world[2] / np.where(ok, dz, -1.0), np.nan)
+        pts = self.center_world[:2] + t[..., None] * rays[..., :2]
+        return pts, ok
+
+    def describe(self) -> dict:
+        """JSON-friendly description for the outputs' metadata."""
+        return {
+            "source": self.source,
+            "pose_known": self.pose_known,
+            "K": self.K.tolist(),
+            "dist": None if self.dist is None else self.dist.tolist(),
+            "image_size": None if self.image_size is None else list(self.image_size),
+            "R_world_from_cam": self.R_world_from_cam.tolist(),
+            "camera_center_world_m": self.center_world.tolist(),
+        }
+
+
+def _matrix(data: dict, key: str, shape: tuple | None, path: Path) -> np.ndarray:
+    if key not in data:
+        raise InputError(f"missing key {key!r}", path)
+    try:
+        arr = np.asarray(data[key], dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"key {key!r} must hold numbers", path) from None
+    if shape is not None and arr.shape != shape:
+        want = "x".join(map(str, shape))
+        raise InputError(f"key {key!r} must have shape {want}, got {list(arr.shape)}", path)
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"key {key!r} holds non-finite numbers", path)
+    return arr
+
+
+def _number(data: dict, key: str, path: Path, default: float | None = None) -> float:
+    if key not in data:
+        if default is None:
+            raise InputError(f"missing key {key!r}", path)
+        return default
+    value = data[key]
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise InputError(f"key {key!r} must be a number, got {value!r}", path)
+    return float(value)

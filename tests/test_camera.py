@@ -1,0 +1,99 @@
+"""The camera model: loading (with errors that name the key), projection and the ground plane."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from mtvideo.camera import Camera
+from mtvideo.errors import InputError
+
+
+def test_example_calibration_geometry(example_camera):
+    cam = Camera.from_file(example_camera, image_size=(768, 576))
+    assert cam.height_m == pytest.approx(7.0657)
+    # optical axis points down by about 16.5° (data README)
+    axis = cam.R_world_from_cam[:, 2]
+    pitch = np.degrees(np.arcsin(-axis[2]))
+    assert pitch == pytest.approx(16.5, abs=0.2)
+    # pixels on the ground round-trip through projection, distortion included
+    uv = np.array([[100.0, 400.0], [384.0, 500.0], [700.0, 560.0], [384.0, 300.0]])
+    ground, ok = cam.ground_point(uv)
+    assert ok.all()
+    back, front = cam.project(np.c_[ground, np.zeros(len(uv))])
+    assert front.all()
+    np.testing.assert_allclose(back, uv, atol=1e-3)
+    dist = np.linalg.norm(ground - cam.center_world[:2], axis=1)
+    assert np.all((dist > 5) & (dist < 60))
+
+
+def test_simple_pose_pitch_and_height(tmp_path):
+    path = tmp_path / "cam.json"
+    path.write_text(json.dumps({"K": [[800, 0, 320], [0, 800, 240], [0, 0, 1]],
+                                "height_m": 5.0, "pitch_deg": 20.0}))  # fmt: skip
+    cam = Camera.from_file(path)
+    # the principal point looks at the ground at h / tan(pitch) ahead, on the Y axis
+    ground, ok = cam.ground_point(np.array([[320.0, 240.0]]))
+    assert ok[0]
+    np.testing.assert_allclose(ground[0], [0.0, 5.0 / np.tan(np.radians(20))], atol=1e-6)
+    # a point to the right in the image lies at +X
+    right, _ = cam.ground_point(np.array([[600.0, 300.0]]))
+    assert right[0, 0] > 0
+
+
+def test_default_camera_is_level():
+    cam = Camera.default((768, 576), hfov_deg=60, height_m=1.6)
+    assert not cam.pose_known
+    assert cam.K[0, 0] == pytest.approx(384 / np.tan(np.radians(30)))
+    _, ok = cam.ground_point(np.array([[384.0, 200.0]]))  # above the horizon
+    assert not ok[0]
+    below, ok = cam.ground_point(np.array([[384.0, 500.0]]))
+    assert ok[0] and below[0, 1] > 0 and abs(below[0, 0]) < 1e-9
+
+
+K = [[800, 0, 320], [0, 800, 240], [0, 0, 1]]
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        ({"height_m": 2}, "missing key 'K'"),
+        ({"K": [[1, 0], [0, 1]], "height_m": 2}, "key 'K' must have shape 3x3"),
+        ({"K": K}, "missing key 'R_world_from_cam'"),
+        ({"K": K, "R_world_from_cam": np.eye(3).tolist()}, "missing key 'camera_center_world_m'"),
+        (
+            {
+                "K": K,
+                "R_world_from_cam": [[2, 0, 0], [0, 1, 0], [0, 0, 1]],
+                "camera_center_world_m": [0, 0, 1],
+            },
+            "not a rotation",
+        ),
+        ({"K": K, "height_m": "high"}, "key 'height_m' must be a number"),
+        ({"K": K, "height_m": 2, "dist": [0.1, 0.2, 0.3]}, "key 'dist'"),
+        ({"K": K, "height_m": 2, "image_size": [0, 480]}, "key 'image_size'"),
+        ({"K": [["a", 0, 0], [0, 1, 0], [0, 0, 1]], "height_m": 2}, "key 'K' must hold numbers"),
+    ],
+)
+def test_bad_camera_files_name_the_key(tmp_path, content, message):
+    path = tmp_path / "cam.json"
+    path.write_text(json.dumps(content))
+    with pytest.raises(InputError, match=message) as info:
+        Camera.from_file(path)
+    assert str(path) in str(info.value)
+
+
+def test_camera_file_not_json_or_missing(tmp_path):
+    bad = tmp_path / "cam.json"
+    bad.write_text("{not json")
+    with pytest.raises(InputError, match="not valid JSON"):
+        Camera.from_file(bad)
+    with pytest.raises(InputError, match="not found"):
+        Camera.from_file(tmp_path / "none.json")
+
+
+def test_image_size_mismatch(example_camera):
+    with pytest.raises(InputError, match="image_size"):
+        Camera.from_file(example_camera, image_size=(640, 480))
