@@ -1,0 +1,98 @@
+"""The ``track`` and ``evaluate-tracks`` commands, and bad input files."""
+
+from __future__ import annotations
+
+import dataclasses
+import subprocess
+import sys
+
+import pytest
+import typer
+from typer.testing import CliRunner
+
+from mtvideo.cli.app import app
+from mtvideo.errors import InputError
+from mtvideo.tracking import TrackerConfig
+from mtvideo.tracking.mot_io import read_mot
+
+runner = CliRunner()
+
+
+def test_help():
+    for command in ("track", "evaluate-tracks"):
+        result = runner.invoke(app, [command, "--help"])
+        assert result.exit_code == 0, result.output
+    assert "--no-appearance" in runner.invoke(app, ["track", "--help"]).output
+
+
+def test_options_cover_the_config():
+    command = typer.main.get_command(app).commands["track"]
+    params = {p.name: p for p in command.params}
+    defaults = TrackerConfig()
+    for field in dataclasses.fields(TrackerConfig):
+        if field.name.startswith("cmc_"):
+            continue  # internal knobs of the camera-motion estimate
+        assert field.name in params, field.name
+        assert params[field.name].default == getattr(defaults, field.name), field.name
+
+
+def test_track_then_evaluate(shared_data, tmp_path):
+    folder = shared_data / "mot" / "TUD-Campus"
+    out = tmp_path / "tracks.txt"
+    result = runner.invoke(
+        app, ["track", str(folder / "det.txt"), "-o", str(out), "--no-adaptive-weighting"]
+    )
+    assert result.exit_code == 0, result.output
+    assert read_mot(out, "tracks").num_frames == 71
+    result = runner.invoke(app, ["evaluate-tracks", str(out), str(folder / "gt.txt")])
+    assert result.exit_code == 0, result.output
+    for word in ("HOTA", "MOTA", "IDF1", "IDSW", "49.8"):
+        assert word in result.output
+
+
+def test_refuses_to_overwrite(shared_data, tmp_path):
+    out = tmp_path / "tracks.txt"
+    out.write_text("keep me")
+    det = shared_data / "mot" / "TUD-Campus" / "det.txt"
+    result = runner.invoke(app, ["track", str(det), "-o", str(out)])
+    assert result.exit_code == 2
+    assert out.read_text() == "keep me"
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        ("1,-1,10,10,20,40,0.9\n1,-1,10,x,20,40,0.9\n", "line 2: not a number"),
+        ("1,-1,10,10,20,40,0.9\n2,-1,10,10\n", "line 2: expected at least 7"),
+        ("2,-1,10,10,20,40,0.9\n1,-1,10,10,20,40,0.9\n", "line 2: frame 1 after frame 2"),
+        ("0,-1,10,10,20,40,0.9\n", "line 1: frame must be an integer"),
+        ("1,-1,10,10,-20,40,0.9\n", "line 1: negative box"),
+        ("", "file is empty"),
+        ("\n\n", "file is empty"),
+    ],
+)
+def test_bad_detection_files(tmp_path, content, message):
+    det = tmp_path / "det.txt"
+    det.write_text(content)
+    with pytest.raises(InputError, match=message) as info:
+        read_mot(det)
+    assert str(det) in str(info.value)
+    assert "\n" not in str(info.value)
+
+
+def test_cli_error_is_one_line_and_exit_2(tmp_path):
+    det = tmp_path / "det.txt"
+    det.write_text("1,-1,10,10,20,40,0.9\n1,-1,10,oops,20,40,0.9\n")
+    proc = subprocess.run(
+        [sys.executable, "-c", "from mtvideo.cli import main; main()", "track", str(det),
+         "-o", str(tmp_path / "t.txt")],
+        capture_output=True, text=True, check=False,
+    )  # fmt: skip
+    assert proc.returncode == 2
+    assert "det.txt" in proc.stderr and "line 2" in proc.stderr
+    assert not (tmp_path / "t.txt").exists()
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(InputError, match="not found"):
+        read_mot(tmp_path / "nope.txt")
