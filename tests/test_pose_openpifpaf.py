@@ -1,0 +1,213 @@
+"""The OpenPifpaf backend through its real code path, offline.
+
+No pretrained checkpoint can be downloaded here, so a network is built from scratch with
+OpenPifpaf's own factory (the shufflenetv2k16 architecture, COCO keypoint heads), saved in
+OpenPifpaf's checkpoint format and loaded through our loader by path and by name (from a torch
+hub cache in ``tmp_path``). Its weights are random, so the tests check the plumbing (loading,
+preprocessing, decoding, coordinate mapping), not what it finds.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import socket
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from mtvideo.compat import import_openpifpaf
+from mtvideo.errors import InputError, ResourceError
+from mtvideo.pose import openpifpaf_backend as opb
+from mtvideo.pose.select import select_estimator
+from mtvideo.pose.weights import openpifpaf_checkpoint_urls
+from mtvideo.video import open_video
+
+openpifpaf = import_openpifpaf()
+LONG_EDGE = 385  # small, to keep the CPU time down
+
+
+@pytest.fixture(scope="session")
+def frame100(example_clip) -> np.ndarray:
+    with open_video(example_clip) as reader:
+        for frame in reader:
+            if frame.index == 100:
+                return frame.image
+    raise AssertionError("no frame 100")
+
+
+@pytest.fixture(scope="session")
+def scratch_checkpoint(tmp_path_factory) -> Path:
+    """A from-scratch shufflenetv2k16 in OpenPifpaf's checkpoint format."""
+    from openpifpaf.plugins.coco import CocoKp
+
+    torch.manual_seed(0)
+    net, epoch = openpifpaf.network.Factory(base_name="shufflenetv2k16").factory(
+        head_metas=CocoKp().head_metas
+    )
+    path = tmp_path_factory.mktemp("ckpt") / "shufflenetv2k16-scratch.pkl"
+    torch.save({"model": net, "epoch": epoch, "meta": {"note": "random weights"}}, path)
+    return path
+
+
+@pytest.fixture(scope="session")
+def estimator(scratch_checkpoint) -> opb.OpenPifpafEstimator:
+    return opb.OpenPifpafEstimator(scratch_checkpoint, device="cpu", long_edge=LONG_EDGE)
+
+
+@pytest.fixture
+def hub_cache(tmp_path, monkeypatch) -> Path:
+    """An empty torch hub cache (OpenPifpaf's download folder) for one test."""
+    monkeypatch.setenv("TORCH_HOME", str(tmp_path / "torch"))
+    folder = Path(torch.hub.get_dir()) / "checkpoints"
+    assert str(folder).startswith(str(tmp_path))
+    return folder
+
+
+@pytest.fixture
+def no_network(monkeypatch):
+    """Every name lookup fails, as on a machine without internet."""
+
+    def refuse(*args, **kwargs):
+        raise socket.gaierror(socket.EAI_NONAME, "network disabled by the test")
+
+    monkeypatch.setattr(socket, "getaddrinfo", refuse)
+
+
+def test_defaults_are_openpifpaf_defaults():
+    cpp = torch.classes.openpifpaf_decoder.CifCaf
+    nms = torch.classes.openpifpaf_decoder_utils.NMSKeypoints
+    assert cpp.get_keypoint_threshold() == pytest.approx(opb.DEFAULT_KEYPOINT_THRESHOLD)
+    assert nms.get_instance_threshold() == pytest.approx(opb.DEFAULT_INSTANCE_THRESHOLD)
+
+
+def test_loads_by_path_and_runs_on_a_real_frame(estimator, frame100):
+    people = estimator(frame100)
+    assert isinstance(people, list)
+    for person in people:  # random weights: any number, but well formed and in the frame
+        assert person.keypoints.shape == (17, 3)
+        assert np.all(person.keypoints[:, 2] >= 0) and np.all(person.keypoints[:, 2] <= 1)
+    batched = estimator.batch([frame100, frame100])
+    assert len(batched) == 2 and len(batched[0]) == len(people)
+    info = estimator.describe()
+    assert info["backend"] == "openpifpaf" and info["version"] == openpifpaf.__version__
+    assert info["long_edge"] == LONG_EDGE and len(info["weights_sha256"]) == 64
+
+
+def test_thresholds_are_restored_after_a_call(scratch_checkpoint, frame100):
+    cpp = torch.classes.openpifpaf_decoder.CifCaf
+    before = cpp.get_keypoint_threshold()
+    strict = opb.OpenPifpafEstimator(
+        scratch_checkpoint, device="cpu", long_edge=129, keypoint_threshold=0.5
+    )
+    strict(frame100)
+    assert cpp.get_keypoint_threshold() == before
+
+
+def test_decoded_poses_map_back_to_frame_pixels(estimator, frame100):
+    """An OpenPifpaf annotation at known network-input pixels lands at the right frame pixels."""
+    import PIL.Image
+
+    tensor, _, meta = estimator._preprocess(PIL.Image.fromarray(frame100), [], {})
+    assert max(tensor.shape[1:]) == LONG_EDGE  # rescaled, padded to 16·k + 1
+    cif, caf = estimator._model.head_metas[:2]
+    ann = openpifpaf.Annotation(cif.keypoints, caf.skeleton, score_weights=cif.score_weights)
+    data = np.zeros((17, 3), np.float32)
+    data[:, 0] = 100.0 + np.arange(17)
+    data[:, 1] = 50.0 + 4 * np.arange(17)
+    data[:, 2] = 0.9
+    data[16, 2] = 0.0
+    ann.set(data, np.full(17, 2.0, np.float32))
+    person = estimator._to_person(ann.inverse_transform(meta))
+    scale = (768 - 1) / (LONG_EDGE - 1)  # long edge 768 → 385
+    np.testing.assert_allclose(person.keypoints[:16, 0], data[:16, 0] * scale, atol=1.5)
+    np.testing.assert_allclose(person.keypoints[:16, 1], data[:16, 1] * scale, atol=1.5)
+    assert person.keypoints[16, 2] == 0.0
+    x1, y1, x2, y2 = person.bbox
+    assert x1 < person.keypoints[:16, 0].min() and x2 > person.keypoints[:16, 0].max()
+    assert y1 < person.keypoints[:16, 1].min() and y2 > person.keypoints[:16, 1].max()
+    assert person.score == pytest.approx(ann.score, rel=1e-6)
+
+
+def test_loads_by_name_from_the_hub_cache(scratch_checkpoint, hub_cache, frame100):
+    url = openpifpaf_checkpoint_urls()["shufflenetv2k16"]
+    hub_cache.mkdir(parents=True)
+    cached = hub_cache / os.path.basename(url)
+    cached.write_bytes(scratch_checkpoint.read_bytes())
+    by_name = opb.OpenPifpafEstimator("shufflenetv2k16", device="cpu", long_edge=129)
+    assert by_name.checkpoint_path == cached
+    assert isinstance(by_name(frame100), list)
+    # --pose auto takes OpenPifpaf when its checkpoint is there
+    selection = select_estimator("auto", device="cpu", long_edge=129)
+    assert selection.name == "openpifpaf" and selection.fallback is None
+    assert selection.describe()["checkpoint"] == "shufflenetv2k16"
+
+
+def test_offline_error_says_what_to_fetch(hub_cache, no_network):
+    url = openpifpaf_checkpoint_urls()["shufflenetv2k16"]
+    with pytest.raises(ResourceError) as err:
+        opb.OpenPifpafEstimator("shufflenetv2k16", device="cpu")
+    message = str(err.value)
+    assert url in message  # the file to fetch
+    assert str(hub_cache / os.path.basename(url)) in message  # where to put it
+    assert "--pose yolo" in message and "offline" in message
+    assert "\n" not in message
+    assert not hub_cache.exists() or not any(hub_cache.iterdir())  # nothing half-written
+
+
+def test_auto_falls_back_to_yolo_with_one_warning(hub_cache, no_network, caplog):
+    with caplog.at_level(logging.WARNING, logger="mtvideo.pose.select"):
+        selection = select_estimator("auto", device="cpu", imgsz=640)
+    assert selection.name == "yolo"
+    warnings = [r for r in caplog.records if r.levelno == logging.WARNING]
+    assert len(warnings) == 1 and "\n" not in warnings[0].getMessage()
+    assert "shufflenetv2k16" in warnings[0].getMessage()
+    info = selection.describe()
+    assert info["backend"] == "yolo" and info["requested"] == "auto"
+    assert "not cached" in info["fallback_reason"]
+
+
+def test_missing_checkpoint_path(tmp_path):
+    missing = tmp_path / "nope.pkl"
+    with pytest.raises(InputError, match="checkpoint file not found") as err:
+        opb.OpenPifpafEstimator(missing, device="cpu")
+    assert str(missing) in str(err.value)
+    with pytest.raises(InputError, match="checkpoint file not found"):
+        opb.OpenPifpafEstimator(str(missing), device="cpu")
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        (b"this is not a checkpoint\n", "not an OpenPifpaf checkpoint"),
+        (b"", "not an OpenPifpaf checkpoint"),
+        ("state_dict", "found OrderedDict"),
+        ("no_model", "found dict"),
+    ],
+)
+def test_non_checkpoint_files(tmp_path, content, message):
+    path = tmp_path / "bad.pkl"
+    if content == "state_dict":
+        torch.save(torch.nn.Linear(2, 2).state_dict(), path)
+    elif content == "no_model":
+        torch.save({"epoch": 3}, path)
+    else:
+        path.write_bytes(content)
+    with pytest.raises(InputError, match=message) as err:
+        opb.OpenPifpafEstimator(path, device="cpu")
+    assert str(path) in str(err.value) and "\n" not in str(err.value)
+
+
+def test_unknown_checkpoint_name():
+    with pytest.raises(InputError, match="unknown OpenPifpaf checkpoint 'shufflenetv9'") as err:
+        opb.OpenPifpafEstimator("shufflenetv9", device="cpu")
+    assert "shufflenetv2k16" in str(err.value)  # lists the real ones
+
+
+def test_bad_settings(scratch_checkpoint):
+    with pytest.raises(InputError, match="long-edge"):
+        opb.OpenPifpafEstimator(scratch_checkpoint, long_edge=4)
+    with pytest.raises(InputError, match="keypoint threshold"):
+        opb.OpenPifpafEstimator(scratch_checkpoint, keypoint_threshold=1.5)
