@@ -14,6 +14,27 @@ from pathlib import Path
 from typing import IO, Literal
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def temp_beside(path: str | Path, suffix: str = "") -> Path:
+    """Create an empty temporary file next to ``path`` with the permissions of a normal file.
+
+    ``mkstemp`` creates files readable by the owner only; outputs should get the usual
+    ``0o666 & ~umask`` once renamed into place.
+    """
+    path = Path(path)
+    fd, name = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".part{suffix}", dir=path.parent)
+    try:
+        os.fchmod(fd, 0o666 & ~_umask())
+    finally:
+        os.close(fd)
+    return Path(name)
+
+
 @contextlib.contextmanager
 def atomic_path(path: str | Path) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; rename it to ``path`` if the block succeeds.
@@ -22,11 +43,7 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     (PyAV, pandas) behave as for the final name. On any exception it is removed.
     """
     path = Path(path)
-    fd, tmp_name = tempfile.mkstemp(
-        prefix=f".{path.stem}.", suffix=f".part{path.suffix}", dir=path.parent
-    )
-    os.close(fd)
-    tmp = Path(tmp_name)
+    tmp = temp_beside(path, path.suffix)
     try:
         yield tmp
         os.replace(tmp, path)

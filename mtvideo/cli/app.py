@@ -57,9 +57,9 @@ def _root(
 
 
 def _register_all() -> None:
-    from mtvideo.cli import info, model, pose, synth, tracking
+    from mtvideo.cli import info, model, pose, process, synth, tracking
 
-    for module in (info, pose, tracking, model, synth):
+    for module in (process, info, pose, tracking, model, synth):
         module.register(app)
 
 

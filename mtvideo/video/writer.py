@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import contextlib
 import os
-import tempfile
 from fractions import Fraction
 from pathlib import Path
 from types import TracebackType
@@ -18,6 +17,7 @@ import av
 import numpy as np
 
 from mtvideo.errors import InputError
+from mtvideo.io_utils import temp_beside
 
 
 def _rate(fps: float) -> Fraction:
@@ -59,13 +59,9 @@ class VideoWriter:
         if not self.path.parent.is_dir():
             raise InputError("output folder does not exist", self.path.parent)
         try:
-            fd, tmp = tempfile.mkstemp(
-                prefix=f".{self.path.stem}.", suffix=".part.mp4", dir=self.path.parent
-            )
+            self._tmp = temp_beside(self.path, ".mp4")
         except OSError as exc:
             raise InputError(f"cannot write here ({exc.strerror})", self.path.parent) from None
-        os.close(fd)
-        self._tmp = Path(tmp)
         self._container = av.open(
             str(self._tmp), mode="w", format="mp4", options={"movflags": "+faststart"}
         )

@@ -1,0 +1,157 @@
+"""``mtvideo process``: the main job on one or more videos."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
+from rich.table import Table
+
+from mtvideo.cli.console import console, err_console, print_error
+from mtvideo.errors import MtvideoError
+from mtvideo.pipeline.settings import ProcessSettings
+
+_D = ProcessSettings()  # the single source of defaults
+
+
+def process(
+    videos: Annotated[list[Path], typer.Argument(help="Video files to process.")],
+    output: Annotated[
+        Path | None, typer.Option("--output", "-o", help="Output folder (default: beside input).")
+    ] = _D.output_dir,
+    pose: Annotated[str, typer.Option(help="Pose backend: auto, openpifpaf or yolo.")] = _D.pose,
+    checkpoint: Annotated[
+        str | None, typer.Option(help="OpenPifpaf checkpoint name/path or YOLO weights path.")
+    ] = _D.pose_checkpoint,
+    imgsz: Annotated[int | None, typer.Option(help="YOLO inference size.")] = _D.pose_imgsz,
+    poses: Annotated[
+        Path | None, typer.Option(help="Use precomputed poses (OpenPifpaf JSON / JSON lines).")
+    ] = _D.poses_file,
+    camera: Annotated[
+        Path | None, typer.Option(help="Camera JSON (K, dist, pose); see the README.")
+    ] = _D.camera,
+    hfov: Annotated[
+        float, typer.Option(help="Horizontal FOV (deg) assumed without --camera.")
+    ] = _D.hfov_deg,
+    height: Annotated[
+        float, typer.Option(help="Camera height (m) assumed without --camera.")
+    ] = _D.camera_height_m,
+    fps: Annotated[float | None, typer.Option(help="Override the video's frame rate.")] = _D.fps,
+    start: Annotated[float | None, typer.Option(help="Start time (s).")] = _D.start_s,
+    end: Annotated[float | None, typer.Option(help="End time (s).")] = _D.end_s,
+    device: Annotated[str, typer.Option(help="cpu, cuda or auto.")] = _D.device,
+    fmt: Annotated[
+        str, typer.Option("--format", help="Trajectory tables: csv, parquet or csv,parquet.")
+    ] = ",".join(_D.formats),
+    video: Annotated[bool, typer.Option("--video/--no-video", help="Annotated MP4.")] = _D.video,
+    keypoints: Annotated[
+        bool, typer.Option("--keypoints", help="Add the 51 keypoint columns to the CSV.")
+    ] = _D.keypoints,
+    model: Annotated[
+        Path | None, typer.Option(help="MonoTransmotion checkpoint (default: shipped).")
+    ] = _D.model,
+    det_thresh: Annotated[
+        float, typer.Option(help="Tracker detection-score threshold.")
+    ] = _D.det_thresh,
+    appearance: Annotated[
+        bool, typer.Option(help="Tracker appearance cue (colour descriptor).")
+    ] = _D.appearance,
+    cmc: Annotated[
+        bool, typer.Option(help="Camera-motion compensation (moving cameras).")
+    ] = _D.cmc,
+    ground_fusion: Annotated[
+        bool,
+        typer.Option(
+            help="Fuse the learned distance with the feet on the ground (needs --camera)."
+        ),
+    ] = _D.ground_fusion,
+) -> None:
+    """Turn videos into per-frame metric trajectories, an annotated MP4 and a BEV plot."""
+    from mtvideo.pipeline import Models, process_video
+
+    settings = ProcessSettings(
+        output_dir=output,
+        pose=pose,
+        pose_checkpoint=checkpoint,
+        pose_imgsz=imgsz,
+        poses_file=poses,
+        device=device,
+        camera=camera,
+        hfov_deg=hfov,
+        camera_height_m=height,
+        fps=fps,
+        start_s=start,
+        end_s=end,
+        formats=tuple(fmt.split(",")),
+        video=video,
+        keypoints=keypoints,
+        model=model,
+        det_thresh=det_thresh,
+        appearance=appearance,
+        cmc=cmc,
+        ground_fusion=ground_fusion,
+    )
+    with console.status("loading models", spinner="dots"):
+        models = Models.load(settings)
+    results, failures = [], []
+    columns = (
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("frames  {task.fields[fps]} fps"),
+        TimeElapsedColumn(),
+        TextColumn("ETA"),
+        TimeRemainingColumn(),
+    )
+    for path in videos:
+        with Progress(*columns, console=err_console, transient=False) as bar:
+            task = bar.add_task(path.name, total=None, fps="–")
+
+            def on_progress(done: int, total: int, _task=task, _bar=bar) -> None:
+                elapsed = _bar.tasks[0].elapsed or 0.0
+                rate = f"{done / elapsed:.1f}" if elapsed > 0 else "–"
+                _bar.update(_task, completed=done, total=total, fps=rate)
+
+            try:
+                results.append(process_video(path, settings, models, on_progress))
+            except MtvideoError as exc:
+                failures.append((path, str(exc)))
+                print_error(exc)
+    if results:
+        console.print(_summary_table(results))
+    if failures:
+        raise typer.Exit(2 if not results and len(videos) == 1 else 1)
+
+
+def _summary_table(results) -> Table:
+    table = Table(title="mtvideo process", title_justify="left")
+    for col in ("video", "frames", "tracks", "> 3 s", "rows", "predicted", "fps", "outputs"):
+        table.add_column(col, justify="left" if col in ("video", "outputs") else "right")
+    for r in results:
+        counts = r.summary["counts"]
+        folder = next(iter(r.outputs.values())).parent
+        table.add_row(
+            r.video.name,
+            str(r.frames),
+            str(r.tracks),
+            str(counts["tracks_longer_than_3s"]),
+            str(r.rows),
+            str(counts["rows_with_prediction"]),
+            f"{r.summary['frames_per_s']:.2f}",
+            f"{folder}/{r.video.stem}.*",
+        )
+    return table
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``process`` to ``app``."""
+    app.command()(process)

@@ -1,0 +1,116 @@
+"""Background stages of the pipeline: a decoder that reads ahead and a renderer that writes behind.
+
+Both run in threads with bounded queues, so decoding, inference and encoding overlap while memory
+stays bounded. An error in either is handed to the main loop, which stops everything and re-raises
+it; the main loop's own errors stop them too (:meth:`close`).
+"""
+
+from __future__ import annotations
+
+import queue
+import threading
+import time
+from collections.abc import Callable, Iterable, Iterator
+from typing import Any
+
+_END = object()
+
+
+class _Failure:
+    def __init__(self, exc: BaseException) -> None:
+        self.exc = exc
+
+
+class ReadAhead:
+    """Iterate ``source`` in a thread, ``depth`` items ahead of the consumer."""
+
+    def __init__(self, source: Iterable[Any], depth: int = 8) -> None:
+        self._queue: queue.Queue = queue.Queue(maxsize=depth)
+        self._stop = threading.Event()
+        self.busy_s = 0.0
+        self._thread = threading.Thread(target=self._run, args=(source,), daemon=True,
+                                        name="mtvideo-decode")  # fmt: skip
+        self._thread.start()
+
+    def _put(self, item: Any) -> bool:
+        while not self._stop.is_set():
+            try:
+                self._queue.put(item, timeout=0.1)
+                return True
+            except queue.Full:
+                continue
+        return False
+
+    def _run(self, source: Iterable[Any]) -> None:
+        try:
+            it = iter(source)
+            while not self._stop.is_set():
+                t0 = time.perf_counter()
+                try:
+                    item = next(it)
+                except StopIteration:
+                    break
+                self.busy_s += time.perf_counter() - t0
+                if not self._put(item):
+                    return
+            self._put(_END)
+        except BaseException as exc:  # handed to the consumer
+            self._put(_Failure(exc))
+
+    def __iter__(self) -> Iterator[Any]:
+        while True:
+            item = self._queue.get()
+            if item is _END:
+                return
+            if isinstance(item, _Failure):
+                raise item.exc
+            yield item
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=5)
+
+
+class WriteBehind:
+    """Run ``work(item)`` in a thread for each submitted item, in order."""
+
+    def __init__(self, work: Callable[[Any], None], depth: int = 8) -> None:
+        self._work = work
+        self._queue: queue.Queue = queue.Queue(maxsize=depth)
+        self._error: BaseException | None = None
+        self.busy_s = 0.0
+        self._thread = threading.Thread(target=self._run, daemon=True, name="mtvideo-render")
+        self._thread.start()
+
+    def _run(self) -> None:
+        while True:
+            item = self._queue.get()
+            if item is _END:
+                return
+            if self._error is not None:
+                continue  # drain after a failure
+            t0 = time.perf_counter()
+            try:
+                self._work(item)
+            except BaseException as exc:
+                self._error = exc
+            self.busy_s += time.perf_counter() - t0
+
+    def submit(self, item: Any) -> None:
+        if self._error is not None:
+            raise self._error
+        self._queue.put(item)
+
+    def finish(self) -> None:
+        """Wait until every submitted item is done; re-raise the first error."""
+        self._queue.put(_END)
+        self._thread.join()
+        if self._error is not None:
+            raise self._error
+
+    def close(self) -> None:
+        """Stop without waiting for the rest (after a failure elsewhere)."""
+        if self._thread.is_alive():
+            self._error = self._error or RuntimeError("stopped")
+            self._queue.put(_END)
+            self._thread.join(timeout=10)
