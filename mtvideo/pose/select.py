@@ -113,7 +113,7 @@ def select_estimator(
         wrong = [k for k in given if _BACKEND_OPTIONS[k] != pose]
         if wrong:
             flags = ", ".join("--" + k.replace("_", "-") for k in wrong)
-            raise InputError(f"{flags} do not apply to --pose {pose}")
+            raise InputError(f"{flags}: not an option of --pose {pose}")
         return PoseSelection(_create(pose, device, checkpoint, given), requested=pose)
 
     reason = _openpifpaf_unavailable(checkpoint)
