@@ -61,7 +61,7 @@ class PoseSelection:
         return info
 
 
-def _openpifpaf_unavailable(checkpoint: str | Path | None) -> str | None:
+def openpifpaf_unavailable(checkpoint: str | Path | None) -> str | None:
     """Why OpenPifpaf cannot run here (``None`` if it can); downloads a missing checkpoint."""
     try:
         from mtvideo.compat import import_openpifpaf
@@ -116,7 +116,7 @@ def select_estimator(
             raise InputError(f"{flags}: not an option of --pose {pose}")
         return PoseSelection(_create(pose, device, checkpoint, given), requested=pose)
 
-    reason = _openpifpaf_unavailable(checkpoint)
+    reason = openpifpaf_unavailable(checkpoint)
     if reason is None:
         return PoseSelection(_create("openpifpaf", device, checkpoint, given), requested=AUTO)
     LOG.warning("pose: using YOLO because %s", reason)
