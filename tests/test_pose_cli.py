@@ -119,3 +119,20 @@ def test_console_script_missing_video(tmp_path):
     assert proc.returncode == 2
     lines = [line for line in proc.stderr.splitlines() if line.strip()]
     assert lines == [f"error: {missing}: video file not found"]
+
+
+def test_help_defaults_are_the_constructors():
+    import inspect
+
+    from mtvideo.pose.openpifpaf_backend import OpenPifpafEstimator
+    from mtvideo.pose.yolo_backend import YoloPoseEstimator
+
+    result = runner.invoke(app, ["poses", "--help"], terminal_width=300)
+    text = " ".join(result.stdout.split())
+    yolo = inspect.signature(YoloPoseEstimator).parameters
+    pifpaf = inspect.signature(OpenPifpafEstimator).parameters
+    assert f"size in pixels (default {yolo['imgsz'].default})" in text
+    assert f"confidence (default {yolo['conf'].default})" in text
+    assert f"keypoint threshold (default {pifpaf['keypoint_threshold'].default})" in text
+    assert f"instance threshold (default {pifpaf['instance_threshold'].default})" in text
+    assert f"(default {pifpaf['checkpoint'].default})" in text

@@ -52,22 +52,22 @@ def poses(
         ),
     ] = None,
     imgsz: Annotated[
-        int | None, typer.Option(help=f"YOLO inference size in pixels [default {DEFAULT_IMGSZ}].")
+        int | None, typer.Option(help=f"YOLO inference size in pixels (default {DEFAULT_IMGSZ}).")
     ] = None,
     conf: Annotated[
-        float | None, typer.Option(help=f"YOLO person confidence [default {DEFAULT_CONF}].")
+        float | None, typer.Option(help=f"YOLO person confidence (default {DEFAULT_CONF}).")
     ] = None,
     long_edge: Annotated[
         int | None,
-        typer.Option(help="OpenPifpaf: rescale the long edge to this many pixels [default none]."),
+        typer.Option(help="OpenPifpaf: rescale the long edge to this many pixels (default none)."),
     ] = None,
     keypoint_threshold: Annotated[
         float | None,
-        typer.Option(help=f"OpenPifpaf keypoint threshold [default {DEFAULT_KEYPOINT_THRESHOLD}]."),
+        typer.Option(help=f"OpenPifpaf keypoint threshold (default {DEFAULT_KEYPOINT_THRESHOLD})."),
     ] = None,
     instance_threshold: Annotated[
         float | None,
-        typer.Option(help=f"OpenPifpaf instance threshold [default {DEFAULT_INSTANCE_THRESHOLD}]."),
+        typer.Option(help=f"OpenPifpaf instance threshold (default {DEFAULT_INSTANCE_THRESHOLD})."),
     ] = None,
     fps: Annotated[
         float | None, typer.Option(help="Frame rate to assume instead of the stored one.")
