@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import glob
 from pathlib import Path
 from typing import Annotated
 
@@ -16,7 +17,7 @@ from rich.progress import (
 )
 from rich.table import Table
 
-from mtvideo.cli.console import console, err_console, print_error
+from mtvideo.cli.console import console, err_console
 from mtvideo.errors import MtvideoError
 from mtvideo.pipeline.settings import ProcessSettings
 
@@ -24,7 +25,9 @@ _D = ProcessSettings()  # the single source of defaults
 
 
 def process(
-    videos: Annotated[list[Path], typer.Argument(help="Video files to process.")],
+    videos: Annotated[
+        list[Path], typer.Argument(help="Video files, folders (searched recursively) or globs.")
+    ],
     output: Annotated[
         Path | None, typer.Option("--output", "-o", help="Output folder (default: beside input).")
     ] = _D.output_dir,
@@ -74,9 +77,21 @@ def process(
             help="Fuse the learned distance with the feet on the ground (needs --camera)."
         ),
     ] = _D.ground_fusion,
+    jobs: Annotated[
+        int | None, typer.Option(help="Parallel workers for folders (default: one per core).")
+    ] = None,
+    executor: Annotated[str, typer.Option(help="Batch executor: local or dask.")] = "local",
+    scheduler: Annotated[
+        str | None, typer.Option(help="Dask scheduler address, with --executor dask.")
+    ] = None,
+    force: Annotated[bool, typer.Option(help="Redo videos whose outputs are complete.")] = False,
 ) -> None:
-    """Turn videos into per-frame metric trajectories, an annotated MP4 and a BEV plot."""
-    from mtvideo.pipeline import Models, process_video
+    """Turn videos into per-frame metric trajectories, an annotated MP4 and a BEV plot.
+
+    One video runs here with a progress bar. Folders, globs or several videos run as a batch:
+    outputs mirror the input tree under --output, complete videos are skipped on a re-run, a bad
+    file is reported and the others go on; batch_report.csv and all_tracks.* sum it up.
+    """
 
     settings = ProcessSettings(
         output_dir=output,
@@ -100,9 +115,32 @@ def process(
         cmc=cmc,
         ground_fusion=ground_fusion,
     )
+    single = (
+        len(videos) == 1
+        and not videos[0].is_dir()
+        and not glob.has_magic(str(videos[0]))
+        and executor == "local"
+    )
+    if single:
+        _process_one(videos[0], settings)
+        return
+    if output is None:
+        if len(videos) == 1 and videos[0].is_dir():
+            output = videos[0]
+        else:
+            raise MtvideoError("processing several inputs needs --output DIR")
+    from mtvideo.cli.batch_view import run_batch_with_progress
+
+    code = run_batch_with_progress(videos, output, settings, jobs, executor, scheduler, force)
+    raise typer.Exit(code)
+
+
+def _process_one(path: Path, settings: ProcessSettings) -> None:
+    from mtvideo.pipeline import Models, process_video
+
     with console.status("loading models", spinner="dots"):
         models = Models.load(settings)
-    results, failures = [], []
+    results = []
     columns = (
         TextColumn("[bold]{task.description}"),
         BarColumn(),
@@ -112,24 +150,16 @@ def process(
         TextColumn("ETA"),
         TimeRemainingColumn(),
     )
-    for path in videos:
-        with Progress(*columns, console=err_console, transient=False) as bar:
-            task = bar.add_task(path.name, total=None, fps="–")
+    with Progress(*columns, console=err_console, transient=False) as bar:
+        task = bar.add_task(path.name, total=None, fps="–")
 
-            def on_progress(done: int, total: int, _task=task, _bar=bar) -> None:
-                elapsed = _bar.tasks[0].elapsed or 0.0
-                rate = f"{done / elapsed:.1f}" if elapsed > 0 else "–"
-                _bar.update(_task, completed=done, total=total, fps=rate)
+        def on_progress(done: int, total: int) -> None:
+            elapsed = bar.tasks[0].elapsed or 0.0
+            rate = f"{done / elapsed:.1f}" if elapsed > 0 else "–"
+            bar.update(task, completed=done, total=total, fps=rate)
 
-            try:
-                results.append(process_video(path, settings, models, on_progress))
-            except MtvideoError as exc:
-                failures.append((path, str(exc)))
-                print_error(exc)
-    if results:
-        console.print(_summary_table(results))
-    if failures:
-        raise typer.Exit(2 if not results and len(videos) == 1 else 1)
+        results.append(process_video(path, settings, models, on_progress))
+    console.print(_summary_table(results))
 
 
 def _summary_table(results) -> Table:

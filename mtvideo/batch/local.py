@@ -1,0 +1,127 @@
+"""Parallel workers on one machine.
+
+Each worker is a separate process (``spawn``, so nothing is inherited by accident) that loads the
+models once and takes videos from a queue. A worker that dies (killed, out of memory) costs only the
+video it was running, which is reported as failed; a fresh worker takes its place.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import queue
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+from mtvideo.batch.discover import VideoJob
+from mtvideo.batch.job import JobResult
+
+
+def _worker(tasks, results, settings_dict, out_root, settings_sha, versions, threads) -> None:
+    os.environ.setdefault("OMP_NUM_THREADS", str(threads))
+    import torch
+
+    torch.set_num_threads(threads)
+    from mtvideo.batch.job import run_job
+
+    while True:
+        item = tasks.get()
+        if item is None:
+            return
+        index, job = item
+        last = [0]
+
+        def progress(done: int, total: int, _index=index, _last=last) -> None:
+            if done - _last[0] >= 5 or done == total:
+                _last[0] = done
+                results.put(("progress", _index, done, total))
+
+        res = run_job(job, settings_dict, out_root, settings_sha, versions, progress)
+        results.put(("done", index, res))
+
+
+class _Slot:
+    """One worker process and the video it is running."""
+
+    def __init__(self, ctx, args) -> None:
+        self.tasks = ctx.Queue()
+        self.proc = ctx.Process(target=_worker, args=(self.tasks, *args), daemon=True,
+                                name="mtvideo-worker")  # fmt: skip
+        self.proc.start()
+        self.index: int | None = None
+
+    def give(self, index: int, job: VideoJob) -> None:
+        self.index = index
+        self.tasks.put((index, job))
+
+    def stop(self) -> None:
+        if self.proc.is_alive():
+            self.tasks.put(None)
+
+
+def run_local(
+    jobs: list[VideoJob],
+    settings_dict: dict,
+    out_root: Path,
+    settings_sha: str,
+    versions: dict,
+    n_workers: int,
+    on_progress: Callable[[int, int, int], None] | None = None,
+) -> Iterator[tuple[int, JobResult]]:
+    """Run ``jobs`` on ``n_workers`` processes; yield ``(index, result)`` as videos finish."""
+    ctx = mp.get_context("spawn")
+    results = ctx.Queue()
+    n_workers = max(1, min(n_workers, len(jobs)))
+    threads = max(1, (os.cpu_count() or 1) // n_workers)
+    args = (results, settings_dict, out_root, settings_sha, versions, threads)
+    pending = list(enumerate(jobs))
+    pending.reverse()  # pop() from the end keeps the discovery order
+    slots = [_Slot(ctx, args) for _ in range(n_workers)]
+    for slot in slots:
+        slot.give(*pending.pop())
+    deaths_without_progress = 0
+    try:
+        while any(slot.index is not None for slot in slots):
+            try:
+                msg = results.get(timeout=0.5)
+            except queue.Empty:
+                msg = None
+            if msg is not None:
+                kind, index = msg[0], msg[1]
+                if kind == "progress":
+                    deaths_without_progress = 0
+                    if on_progress is not None:
+                        on_progress(index, msg[2], msg[3])
+                    continue
+                slot = next(s for s in slots if s.index == index)
+                slot.index = None
+                deaths_without_progress = 0
+                yield index, msg[2]
+                if pending:
+                    slot.give(*pending.pop())
+                continue
+            for i, slot in enumerate(slots):
+                if slot.proc.is_alive() or slot.index is None:
+                    continue
+                code = slot.proc.exitcode
+                why = f"signal {-code}" if code is not None and code < 0 else f"exit code {code}"
+                index = slot.index
+                error = f"{jobs[index].path}: worker died ({why})"
+                yield index, JobResult(jobs[index].name, "failed", error=error)
+                deaths_without_progress += 1
+                slots[i] = _Slot(ctx, args)
+                if deaths_without_progress > 2 * n_workers:
+                    for idx, job in reversed(pending):
+                        yield idx, JobResult(job.name, "failed",
+                                             error=f"{job.path}: workers keep dying")  # fmt: skip
+                    pending.clear()
+                if pending:
+                    slots[i].give(*pending.pop())
+    finally:
+        for slot in slots:
+            slot.stop()
+        for slot in slots:
+            slot.proc.join(timeout=5)
+            if slot.proc.is_alive():
+                slot.proc.terminate()
+                slot.proc.join(timeout=5)

@@ -1,0 +1,91 @@
+"""Per-video manifests: what makes a finished output reusable on a re-run.
+
+The manifest (``<stem>.manifest.json``) is written last, after every other output of the video has
+been renamed into place. It records the input's size and SHA-256, a hash of the settings that
+change the outputs, the versions involved and each output's size. A re-run skips a video only when
+all of that still matches; anything else (changed input, other settings, new version, an output
+missing or of another size, no manifest because the run was interrupted) is processed again.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+from mtvideo.io_utils import atomic_open
+
+MANIFEST_VERSION = 1
+
+
+def file_sha256(path: Path, chunk: int = 1 << 20) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as fh:
+        while block := fh.read(chunk):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def settings_hash(settings: dict) -> str:
+    """Hash of the settings that change the outputs (the output folder does not)."""
+    relevant = {k: v for k, v in settings.items() if k != "output_dir"}
+    return hashlib.sha256(json.dumps(relevant, sort_keys=True, default=str).encode()).hexdigest()
+
+
+@dataclass(frozen=True)
+class Manifest:
+    input_size: int
+    input_sha256: str
+    settings_sha256: str
+    versions: dict
+    outputs: dict  # file name -> size in bytes
+
+    def to_json(self) -> dict:
+        return {
+            "manifest_version": MANIFEST_VERSION,
+            "input_size": self.input_size,
+            "input_sha256": self.input_sha256,
+            "settings_sha256": self.settings_sha256,
+            "versions": self.versions,
+            "outputs": self.outputs,
+        }
+
+
+def manifest_path(summary_path: Path) -> Path:
+    return summary_path.with_name(summary_path.name.replace(".summary.json", ".manifest.json"))
+
+
+def write_manifest(path: Path, manifest: Manifest) -> None:
+    with atomic_open(path) as fh:
+        json.dump(manifest.to_json(), fh, indent=2, sort_keys=True)
+        fh.write("\n")
+
+
+def is_complete(path: Path, video: Path, settings_sha256: str, versions: dict) -> tuple[bool, str]:
+    """Whether the outputs recorded by the manifest at ``path`` are complete and current."""
+    if not path.is_file():
+        return False, "no manifest"
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError):
+        return False, "unreadable manifest"
+    if data.get("manifest_version") != MANIFEST_VERSION:
+        return False, "old manifest"
+    if data.get("settings_sha256") != settings_sha256:
+        return False, "settings changed"
+    if data.get("versions") != versions:
+        return False, "versions changed"
+    try:
+        size = video.stat().st_size
+    except OSError:
+        return False, "input unreadable"
+    if data.get("input_size") != size:
+        return False, "input changed"
+    for name, out_size in (data.get("outputs") or {}).items():
+        out = path.with_name(name)
+        if not out.is_file() or out.stat().st_size != out_size:
+            return False, f"output {name} missing or incomplete"
+    if data.get("input_sha256") != file_sha256(video):
+        return False, "input changed"
+    return True, "complete"

@@ -1,0 +1,155 @@
+"""A batch: discover videos, skip what is complete, run the rest, report, combine."""
+
+from __future__ import annotations
+
+import logging
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+from mtvideo import __version__
+from mtvideo.batch.discover import VideoJob, discover
+from mtvideo.batch.job import JobResult, run_job
+from mtvideo.batch.manifest import file_sha256, is_complete, manifest_path, settings_hash
+from mtvideo.errors import InputError
+from mtvideo.pipeline.process import output_paths
+from mtvideo.pipeline.settings import ProcessSettings
+
+log = logging.getLogger(__name__)
+
+EXECUTORS = ("local", "dask")
+
+
+@dataclass
+class BatchResult:
+    jobs: list[VideoJob]
+    results: list[JobResult]
+    report: Path
+    combined: dict[str, Path] = field(default_factory=dict)
+    seconds: float = 0.0
+
+    @property
+    def failed(self) -> list[JobResult]:
+        return [r for r in self.results if r.status == "failed"]
+
+
+def default_jobs() -> int:
+    """One worker per core (each pose network then gets one thread)."""
+    return max(1, os.cpu_count() or 1)
+
+
+def versions_for(settings: ProcessSettings) -> dict:
+    """Versions that make outputs differ: mtvideo, the MonoTransmotion weights, the pose backend."""
+    from mtvideo.paths import PACKAGE_WEIGHTS
+
+    model = settings.model
+    if model is None:
+        shipped = sorted(PACKAGE_WEIGHTS.glob("*.pt")) if PACKAGE_WEIGHTS.is_dir() else []
+        model = shipped[0] if shipped else None
+    model_sha = file_sha256(Path(model)) if model is not None and Path(model).is_file() else None
+    return {"mtvideo": __version__, "model_sha256": model_sha, "pose": settings.pose}
+
+
+def run_batch(
+    inputs: list[str | Path],
+    out_root: Path,
+    settings: ProcessSettings,
+    jobs: int | None = None,
+    executor: str = "local",
+    scheduler: str | None = None,
+    force: bool = False,
+    on_start: Callable[[list[VideoJob], list[JobResult | None]], None] | None = None,
+    on_result: Callable[[int, JobResult], None] | None = None,
+    on_progress: Callable[[int, int, int], None] | None = None,
+) -> BatchResult:
+    """Process every video found in ``inputs`` into ``out_root`` (mirroring the input tree).
+
+    Args:
+        jobs: parallel workers on this machine (None: one per core). 1 runs in this process.
+        executor: ``local`` or ``dask`` (then ``scheduler`` is the scheduler's address).
+        force: redo videos whose outputs are complete and current.
+        on_start, on_result, on_progress: callbacks for a progress display.
+    """
+    if executor not in EXECUTORS:
+        raise InputError(f"--executor must be one of {', '.join(EXECUTORS)}, got {executor!r}")
+    t0 = time.perf_counter()
+    out_root = Path(out_root)
+    out_root.mkdir(parents=True, exist_ok=True)
+    found = discover(inputs, exclude=out_root)
+    if not found:
+        raise InputError(f"no video files found in {', '.join(map(str, inputs))}")
+    settings_dict = settings.as_dict()
+    settings_dict.pop("extra", None)
+    sha = settings_hash(settings_dict)
+    versions = versions_for(settings)
+
+    results: list[JobResult | None] = [None] * len(found)
+    todo: list[int] = []
+    for i, job in enumerate(found):
+        out_dir = out_root / job.rel.parent
+        summary = output_paths(job.path, replace(settings, output_dir=out_dir))["summary"]
+        if force:
+            complete, why = False, "forced"
+        else:
+            complete, why = is_complete(manifest_path(summary), job.path, sha, versions)
+        if complete:
+            results[i] = JobResult(job.name, "skipped", output_dir=str(out_dir))
+            _fill_counts(results[i], summary)
+        else:
+            log.debug("%s: %s", job.name, why)
+            todo.append(i)
+    if on_start is not None:
+        on_start(found, results)
+    for i, r in enumerate(results):
+        if r is not None and on_result is not None:
+            on_result(i, r)
+
+    todo_jobs = [found[i] for i in todo]
+    if todo_jobs:
+        if executor == "dask":
+            from mtvideo.batch.dask_executor import run_dask
+
+            stream = run_dask(todo_jobs, settings_dict, out_root, sha, versions, scheduler or "")
+        elif (jobs or default_jobs()) <= 1 or len(todo_jobs) == 1:
+            stream = _run_here(todo_jobs, settings_dict, out_root, sha, versions, on_progress)
+        else:
+            from mtvideo.batch.local import run_local
+
+            stream = run_local(todo_jobs, settings_dict, out_root, sha, versions,
+                               jobs or default_jobs(), on_progress)  # fmt: skip
+        for k, result in stream:
+            index = todo[k]
+            results[index] = result
+            if on_result is not None:
+                on_result(index, result)
+
+    final = [r for r in results if r is not None]
+    from mtvideo.batch.report import write_combined, write_report
+
+    report = out_root / "batch_report.csv"
+    write_report(report, final)
+    combined = write_combined(out_root, found, final, settings.formats)
+    return BatchResult(found, final, report, combined, time.perf_counter() - t0)
+
+
+def _run_here(jobs, settings_dict, out_root, sha, versions, on_progress):
+    for k, job in enumerate(jobs):
+
+        def progress(done: int, total: int, _k=k) -> None:
+            if on_progress is not None:
+                on_progress(_k, done, total)
+
+        yield k, run_job(job, settings_dict, out_root, sha, versions, progress)
+
+
+def _fill_counts(result: JobResult, summary_path: Path) -> None:
+    import json
+
+    try:
+        summary = json.loads(summary_path.read_text(encoding="utf-8"))
+        result.frames = int(summary["counts"]["frames"])
+        result.people = int(summary["counts"]["tracks"])
+    except (OSError, KeyError, ValueError):
+        pass
