@@ -127,7 +127,7 @@ def test_help_defaults_are_the_constructors():
     from mtvideo.pose.openpifpaf_backend import OpenPifpafEstimator
     from mtvideo.pose.yolo_backend import YoloPoseEstimator
 
-    result = runner.invoke(app, ["poses", "--help"], terminal_width=300)
+    result = runner.invoke(app, ["poses", "--help"], env={"COLUMNS": "300"})
     text = " ".join(result.stdout.split())
     yolo = inspect.signature(YoloPoseEstimator).parameters
     pifpaf = inspect.signature(OpenPifpafEstimator).parameters
