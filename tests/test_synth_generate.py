@@ -111,8 +111,13 @@ def test_projections_agree_with_the_camera_model(batch):
     assert ((u >= 0) & (u < w) & (v >= 0) & (v < h))[valid].mean() > 0.97
     kps = batch["keypoints"]
     present = kps[..., 2] > 0
-    assert (kps[..., 0][present] >= 0).all() and (kps[..., 0] < w[..., None])[present].all()
-    assert (kps[..., 1][present] >= 0).all() and (kps[..., 1] < h[..., None])[present].all()
+    # detected keypoints lie in the image, or at most a little beyond its border
+    mg = 0.15 * h_px[..., None]
+    x, y = kps[..., 0], kps[..., 1]
+    assert ((x >= -mg) & (x < w[..., None] + mg) & (y >= -mg) & (y < h[..., None] + mg))[
+        present
+    ].all()
+    assert ((x >= 0) & (x < w[..., None]) & (y >= 0) & (y < h[..., None]))[present].mean() > 0.98
     # the detected keypoints sit on the person: their median is near the projected centre
     kv, pv = kps[valid], present[valid]
     med_u = np.nanmedian(np.where(pv, kv[..., 0], np.nan), axis=-1)

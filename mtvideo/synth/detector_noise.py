@@ -5,12 +5,15 @@ Per keypoint ``k`` of a person ``h_px`` pixels tall (``f·H/z``):
 * confidence ``c = c_max[k] · g_k(h_px) · vis_k · q + N(0, conf_noise)``, with the size response
   ``g_k(h) = 1 / (1 + (h50[k] / h)^2)``, a per-person quality ``q`` (log-normal) and the
   visibility ``vis_k`` from self-occlusion (the far side of the body and the face seen from
-  behind), occlusion by other people or objects (a band over part of the box) and the image
-  border (outside: missing);
+  behind) and occlusion by other people or objects (a band over part of the box);
+* the image border: keypoints up to ``border_margin · h_px`` outside the frame are still reported
+  (as OpenPifpaf does on KITTI) with confidence × ``border_conf_factor``; farther out, missing;
 * a keypoint with ``c < missing_threshold`` is missing (x = y = c = 0);
 * position noise ``N(0, σ)``, ``σ = (noise_rel · w[k] · h_px + noise_abs_px) · (1 + low_conf_gain
   · (1 − c))`` with ``w`` the relative COCO OKS sigmas, plus rare outliers (``outlier_prob``,
   ``outlier_scale × σ``);
+* a skeleton-level error per frame: all keypoints scaled about their centre by
+  ``exp(N(0, scale_jitter))`` and shifted by ``N(0, shift_rel · h_px)``;
 * left/right swaps of all pairs, the arms or the legs with probability ``swap_prob`` (more when
   seen from behind);
 * a person is detected (``valid``) when ``h_px`` is large enough (a logistic ramp around
@@ -38,12 +41,12 @@ LEGS = np.isin(np.arange(N_KEYPOINTS), [11, 12, 13, 14, 15, 16])
 
 
 # Per-keypoint defaults (COCO order), calibrated in docs/synth.md.
-C_MAX = (0.78, 0.72, 0.72, 0.62, 0.62, 0.86, 0.86, 0.74, 0.74, 0.66, 0.66,
-         0.83, 0.83, 0.80, 0.80, 0.70, 0.70)  # fmt: skip
-H50_PX = (75.0, 80.0, 80.0, 50.0, 50.0, 25.0, 25.0, 35.0, 35.0, 45.0, 45.0,
-          22.0, 22.0, 30.0, 30.0, 35.0, 35.0)  # fmt: skip
+C_MAX = (1.0, 0.968, 0.968, 0.604, 0.604, 0.984, 0.984, 0.843, 0.843, 0.685, 0.685,
+         0.946, 0.946, 0.834, 0.834, 0.921, 0.921)  # fmt: skip
+H50_PX = (129.6, 138.2, 138.2, 50.0, 50.0, 36.0, 36.0, 50.4, 50.4, 64.8, 64.8,
+          38.0, 38.0, 43.2, 43.2, 58.8, 58.8)  # fmt: skip
 SELF_OCCLUSION = (0.0, 0.4, 0.4, 0.75, 0.75, 0.3, 0.3, 0.55, 0.55, 0.6, 0.6,
-                  0.3, 0.3, 0.35, 0.35, 0.4, 0.4)  # fmt: skip
+                  0.15, 0.15, 0.15, 0.15, 0.2, 0.2)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -53,18 +56,22 @@ class NoiseModel:
     # confidence: c_max per keypoint, half-response pixel height h50 per keypoint
     c_max: tuple[float, ...] = C_MAX
     h50: tuple[float, ...] = H50_PX
-    quality_sigma: float = 0.20
-    conf_noise: float = 0.12
-    missing_threshold: float = 0.08
+    quality_sigma: float = 0.3
+    conf_noise: float = 0.2
+    missing_threshold: float = 0.15
     # how much of a keypoint's visibility its side of the body loses when turned away
     self_occlusion: tuple[float, ...] = SELF_OCCLUSION
-    face_back_floor: float = 0.08
-    occluder_prob: float = 0.12
+    face_back_floor: float = 0.64
+    border_margin: float = 0.12
+    border_conf_factor: float = 0.6
+    occluder_prob: float = 0.08  # KITTI fit: 0.03 (see docs)
     # position noise
-    noise_rel: float = 0.012
-    noise_abs_px: float = 0.6
-    low_conf_gain: float = 1.5
-    outlier_prob: float = 0.02
+    noise_rel: float = 0.0024
+    noise_abs_px: float = 0.15
+    low_conf_gain: float = 0.0
+    scale_jitter: float = 0.0265
+    shift_rel: float = 0.004
+    outlier_prob: float = 0.01
     outlier_scale: float = 4.0
     swap_prob: float = 0.02
     swap_prob_back: float = 0.06
@@ -124,11 +131,18 @@ def apply_detector(
     sigma = (m.noise_rel * wk * hp + m.noise_abs_px) * (1.0 + m.low_conf_gain * (1.0 - conf))
     sigma = np.where(rng.random(shape) < m.outlier_prob, sigma * m.outlier_scale, sigma)
     xy = uv + sigma[..., None] * rng.standard_normal((*shape, 2))
-    # the image border: a detector reports nothing outside the frame
+    # per-frame skeleton-level error: the whole pose shifted and scaled about its centre
+    centre = uv.mean(axis=2, keepdims=True)
+    scale = np.exp(rng.normal(0.0, m.scale_jitter, (n, t, 1, 1)))
+    shift = rng.normal(0.0, 1.0, (n, t, 1, 2)) * m.shift_rel * hp[..., None]
+    xy = centre + scale * (xy - centre) + shift
+    # the image border: a detector extrapolates a little beyond the frame, with less confidence
     w, h = image_size[:, 0, None, None], image_size[:, 1, None, None]
     inside = (xy[..., 0] >= 0) & (xy[..., 0] < w) & (xy[..., 1] >= 0) & (xy[..., 1] < h)
-    inside &= depth > 0.1
-    present = inside & (conf >= m.missing_threshold)
+    mg = m.border_margin * hp
+    near = (xy[..., 0] >= -mg) & (xy[..., 0] < w + mg) & (xy[..., 1] >= -mg) & (xy[..., 1] < h + mg)
+    conf = np.where(inside, conf, conf * m.border_conf_factor)
+    present = near & (depth > 0.1) & (conf >= m.missing_threshold)
     kps = np.concatenate([xy, conf[..., None]], -1)
     # left/right swaps
     back = np.maximum(-s_fwd[..., 0], 0.0)

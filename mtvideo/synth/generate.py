@@ -28,7 +28,7 @@ import numpy as np
 from mtvideo import __version__
 from mtvideo.errors import InputError
 from mtvideo.io_utils import atomic_open, atomic_path
-from mtvideo.synth.cameras import project, sample_cameras
+from mtvideo.synth.cameras import Cameras, project, sample_cameras
 from mtvideo.synth.detector_noise import NoiseModel, apply_detector
 from mtvideo.synth.gait import joint_angles
 from mtvideo.synth.skeleton import (
@@ -130,11 +130,20 @@ def _horizontal_range(hc, pitch, vhalf, hfov_ok, height, rmin, rmax, z_req):
 
 
 def simulate(
-    rng: np.random.Generator, m: int, settings: SynthSettings, pool: TrackPool | None
+    rng: np.random.Generator,
+    m: int,
+    settings: SynthSettings,
+    pool: TrackPool | None,
+    cameras: Cameras | None = None,
+    distance: np.ndarray | None = None,
 ) -> tuple[dict[str, np.ndarray], np.ndarray]:
-    """Draw ``m`` candidate sequences; returns the arrays (see :data:`KEYS`) and a keep mask."""
+    """Draw ``m`` candidate sequences; returns the arrays (see :data:`KEYS`) and a keep mask.
+
+    ``cameras`` (m sequences) and ``distance`` (m,) — the horizontal distance at the reference
+    frame — replace the random rigs and distances (used to mimic a given real setup).
+    """
     T, dt = settings.steps, 1.0 / settings.fps
-    cams = sample_cameras(rng, m, T, dt)
+    cams = sample_cameras(rng, m, T, dt) if cameras is None else cameras
     # motion
     real = (rng.random(m) < settings.real_fraction) if pool is not None else np.zeros(m, bool)
     xy, _ = synthetic_trajectories(rng, m, T, dt)
@@ -167,6 +176,8 @@ def simulate(
     feasible = d_hi > d_lo
     d = d_lo + rng.random(m) * np.clip(d_hi - d_lo, 0, None)
     d = np.where(feasible, d, rmin + 5.0)
+    if distance is not None:
+        d, feasible = np.asarray(distance, dtype=float), np.ones(m, bool)
     bearing = cam_yaw + rng.uniform(-0.85, 0.85, m) * hhalf
     target = c_ref[:, :2] + d[:, None] * np.stack([np.cos(bearing), np.sin(bearing)], -1)
     rot = rng.uniform(-np.pi, np.pi, m)
