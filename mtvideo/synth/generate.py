@@ -168,13 +168,13 @@ def simulate(
     fx, fy = cams.K[:, 0, 0], cams.K[:, 1, 1]
     hhalf = np.arctan(cams.image_size[:, 0] / 2 / fx)
     vhalf = np.arctan(cams.image_size[:, 1] / 2 / fy)
-    z_req = np.where(rng.random(m) < 0.85, 0.0, 0.5 * height)  # feet in view, or only the hips
+    z_req = np.where(rng.random(m) < 0.75, 0.0, 0.5 * height)  # feet in view, or only the hips
     rmin, rmax = settings.distance_range
     d_lo, d_hi, _ = _horizontal_range(
         c_ref[:, 2], pitch, vhalf, None, height, rmin + 0.3, rmax - 1.0, z_req
     )
     feasible = d_hi > d_lo
-    d = d_lo + rng.random(m) * np.clip(d_hi - d_lo, 0, None)
+    d = d_lo + rng.random(m) ** 1.25 * np.clip(d_hi - d_lo, 0, None)  # a little more near
     d = np.where(feasible, d, rmin + 5.0)
     if distance is not None:
         d, feasible = np.asarray(distance, dtype=float), np.ones(m, bool)
@@ -238,7 +238,7 @@ def generate_batch(
     for _ in range(1000):
         if have >= n:
             break
-        m = int(1.5 * (n - have)) + 16
+        m = min(int(1.5 * (n - have)) + 16, 3000)  # bounded memory
         arrays, keep = simulate(rng, m, settings, pool)
         parts.append({k: v[keep] for k, v in arrays.items()})
         have += int(keep.sum())
