@@ -26,7 +26,7 @@ from mtvideo.pose.weights import openpifpaf_checkpoint_urls
 from mtvideo.video import open_video
 
 openpifpaf = import_openpifpaf()
-LONG_EDGE = 385  # small, to keep the CPU time down
+LONG_EDGE = 257  # small, to keep the CPU time down
 
 
 @pytest.fixture(scope="session")
@@ -121,9 +121,10 @@ def test_decoded_poses_map_back_to_frame_pixels(estimator, frame100):
     data[16, 2] = 0.0
     ann.set(data, np.full(17, 2.0, np.float32))
     person = estimator._to_person(ann.inverse_transform(meta))
-    scale = (768 - 1) / (LONG_EDGE - 1)  # long edge 768 → 385
-    np.testing.assert_allclose(person.keypoints[:16, 0], data[:16, 0] * scale, atol=1.5)
-    np.testing.assert_allclose(person.keypoints[:16, 1], data[:16, 1] * scale, atol=1.5)
+    scale = (768 - 1) / (LONG_EDGE - 1)  # long edge 768 → 257
+    # within 1 %: the rescaled height is rounded to whole pixels
+    np.testing.assert_allclose(person.keypoints[:16, 0], data[:16, 0] * scale, rtol=0.01)
+    np.testing.assert_allclose(person.keypoints[:16, 1], data[:16, 1] * scale, rtol=0.01)
     assert person.keypoints[16, 2] == 0.0
     x1, y1, x2, y2 = person.bbox
     assert x1 < person.keypoints[:16, 0].min() and x2 > person.keypoints[:16, 0].max()
@@ -211,3 +212,45 @@ def test_bad_settings(scratch_checkpoint):
         opb.OpenPifpafEstimator(scratch_checkpoint, long_edge=4)
     with pytest.raises(InputError, match="keypoint threshold"):
         opb.OpenPifpafEstimator(scratch_checkpoint, keypoint_threshold=1.5)
+
+
+@pytest.fixture
+def served(scratch_checkpoint, tmp_path):
+    """The scratch checkpoint served over HTTP on localhost, under hash-prefixed names."""
+    import functools
+    import hashlib
+    import http.server
+    import threading
+
+    root = tmp_path / "served"
+    root.mkdir()
+    digest = hashlib.sha256(scratch_checkpoint.read_bytes()).hexdigest()
+    good = root / f"k16-scratch-{digest[:8]}.pkl"
+    good.write_bytes(scratch_checkpoint.read_bytes())
+    bad = root / "k16-scratch-00000000.pkl"
+    bad.write_bytes(scratch_checkpoint.read_bytes())
+    handler = functools.partial(http.server.SimpleHTTPRequestHandler, directory=str(root))
+    handler.log_message = lambda *args: None
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
+    thread = threading.Thread(target=server.serve_forever, daemon=True)
+    thread.start()
+    base = f"http://127.0.0.1:{server.server_address[1]}"
+    yield {"good": f"{base}/{good.name}", "bad": f"{base}/{bad.name}"}
+    server.shutdown()
+    thread.join()
+
+
+def test_downloads_a_named_checkpoint_into_the_cache(served, hub_cache, monkeypatch, frame100):
+    monkeypatch.setitem(openpifpaf.CHECKPOINT_URLS, "shufflenetv2k16", served["good"])
+    with pytest.raises(ResourceError, match="download disabled"):
+        opb.OpenPifpafEstimator("shufflenetv2k16", device="cpu", download=False)
+    est = opb.OpenPifpafEstimator("shufflenetv2k16", device="cpu", long_edge=129)
+    assert est.checkpoint_path == hub_cache / os.path.basename(served["good"])
+    assert est.checkpoint_path.is_file() and isinstance(est(frame100), list)
+
+
+def test_corrupt_download_is_refused(served, hub_cache, monkeypatch):
+    monkeypatch.setitem(openpifpaf.CHECKPOINT_URLS, "shufflenetv2k16", served["bad"])
+    with pytest.raises(ResourceError, match="corrupt"):
+        opb.OpenPifpafEstimator("shufflenetv2k16", device="cpu")
+    assert not (hub_cache / os.path.basename(served["bad"])).exists()

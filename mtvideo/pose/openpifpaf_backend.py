@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from mtvideo.errors import InputError
+from mtvideo.errors import InputError, ResourceError
 from mtvideo.pose.base import PoseEstimator, check_frame, resolve_device
 from mtvideo.pose.types import N_KEYPOINTS, Person
 from mtvideo.pose.weights import (
@@ -144,7 +144,10 @@ class OpenPifpafEstimator(PoseEstimator):
                 raise InputError(f"the {label} threshold must lie in [0, 1], got {value}")
         self.source: CheckpointSource = resolve_openpifpaf_checkpoint(checkpoint)
         if not self.source.available and not download:
-            raise InputError("OpenPifpaf checkpoint is not cached", self.source.path)
+            raise ResourceError(
+                f"OpenPifpaf checkpoint {self.source.name!r} is not cached (download disabled)",
+                self.source.path,
+            )
         path = fetch_openpifpaf_checkpoint(self.source)
         self.device = resolve_device(device)
         self.long_edge = long_edge

@@ -158,12 +158,23 @@ def fetch_openpifpaf_checkpoint(
     source.path.parent.mkdir(parents=True, exist_ok=True)
     previous = socket.getdefaulttimeout()
     socket.setdefaulttimeout(timeout_s)
+    # like OpenPifpaf (torch.hub.load_state_dict_from_url): the hash prefix in the file name
+    match = torch.hub.HASH_REGEX.search(source.path.name)
+    hash_prefix = match.group(1) if match else None
     try:
         # writes to a temporary name and renames it when complete
-        torch.hub.download_url_to_file(source.url, str(source.path), progress=progress)
+        torch.hub.download_url_to_file(
+            source.url, str(source.path), hash_prefix=hash_prefix, progress=progress
+        )
     except (urllib.error.URLError, OSError, ValueError) as exc:
         reason = getattr(exc, "reason", None) or exc
         raise ResourceError(offline_message(source, f"{type(exc).__name__}: {reason}")) from None
+    except RuntimeError as exc:  # torch.hub: the hash does not match
+        raise ResourceError(
+            f"downloaded OpenPifpaf checkpoint {source.name!r} is corrupt ({exc}); "
+            "try again or fetch the file by hand",
+            source.url,
+        ) from None
     finally:
         socket.setdefaulttimeout(previous)
     return source.path
