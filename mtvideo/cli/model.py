@@ -1,9 +1,368 @@
-"""Commands of the model stage."""
+"""Commands of the model stage: ``mtvideo train {localizer,predictor,joint}`` and
+``mtvideo evaluate``. Thin wrappers over :func:`mtvideo.model.train.train` and
+:func:`mtvideo.model.evaluate.evaluate`; option defaults come from
+:data:`mtvideo.model.train.STAGE_DEFAULTS`."""
 
 from __future__ import annotations
 
+import json
+import math
+import sys
+from dataclasses import replace
+from enum import StrEnum
+from pathlib import Path
+from typing import Annotated
+
 import typer
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from mtvideo.errors import InputError, ResourceError
+
+err = Console(stderr=True, highlight=False)
+
+train_app = typer.Typer(
+    help="Train MonoTransmotion: localizer (L), then predictor (T), then joint (LT).",
+    no_args_is_help=True,
+)
+
+
+class LocalizerKind(StrEnum):
+    transformer = "transformer"
+    monoloco = "monoloco"
+
+
+class PredictorKind(StrEnum):
+    model = "model"
+    cv = "cv"
+    kalman = "kalman"
+
+
+class Target(StrEnum):
+    estimated = "estimated"
+    truth = "truth"
+
+
+def _defaults(stage: str):
+    from mtvideo.model.train import STAGE_DEFAULTS
+
+    return STAGE_DEFAULTS[stage]
+
+
+def _setup(device: str, threads: int) -> None:
+    import torch
+
+    if threads > 0:
+        torch.set_num_threads(threads)
+    if device.startswith("cuda") and not torch.cuda.is_available():
+        raise ResourceError(
+            f"device {device!r} requested but CUDA is not available; use --device cpu"
+        )
+
+
+def _check_out(out: Path, overwrite: bool) -> None:
+    if not out.parent.is_dir():
+        raise InputError("the output folder does not exist", out.parent)
+    if out.exists() and not overwrite:
+        raise InputError("already exists; pass --overwrite to replace it", out)
+
+
+def _provenance(data: Path) -> dict:
+    from mtvideo.model.data import read_meta
+
+    meta = read_meta(data) if data.is_dir() else {}
+    return {"path": str(data), "meta": meta, "command": " ".join(sys.argv)}
+
+
+def _run_training(
+    stage: str,
+    data: Path,
+    out: Path,
+    init: Path | None,
+    overwrite: bool,
+    device: str,
+    threads: int,
+    settings,
+    localizer_kind: str | None = None,
+) -> None:
+    from mtvideo.model.checkpoint import load_checkpoint
+    from mtvideo.model.convert import load_data
+    from mtvideo.model.mt import build_model
+    from mtvideo.model.train import train
+
+    _setup(device, threads)
+    _check_out(out, overwrite)
+    if init is not None:
+        model, info = load_checkpoint(init, device)
+        history = list(info.get("history", []))
+        if localizer_kind and localizer_kind != model.localizer_kind:
+            raise InputError(f"--init holds a {model.localizer_kind} localizer", init)
+    elif stage != "localizer":
+        raise InputError(f"the {stage} stage starts from a trained model; pass --init CKPT")
+    else:
+        model, history = build_model(localizer=localizer_kind or "transformer").to(device), []
+    train_data = load_data(data, "train")
+    val_data = load_data(data, "val")
+    metric = "val loc ADE" if stage == "localizer" else "val pred ADE"
+    with Progress(
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("{task.fields[status]}"),
+        TimeElapsedColumn(),
+        console=err,
+        transient=False,
+    ) as progress:
+        task = progress.add_task(f"{stage} epoch 1/{settings.epochs}", total=None, status="")
+
+        def on_batch(done: int, total: int) -> None:
+            progress.update(task, completed=done, total=total)
+
+        best = [math.inf]
+
+        def on_epoch(ep) -> None:
+            best[0] = min(best[0], ep.metric)
+            mark = " *" if ep.improved else ""
+            progress.console.print(
+                f"epoch {ep.epoch + 1:>4}  loss {ep.train_loss:8.4f}  {metric} {ep.metric:7.3f} m"
+                f"{mark}  ({ep.seconds:.1f} s)"
+            )
+            nxt = min(ep.epoch + 2, settings.epochs)
+            progress.update(
+                task,
+                description=f"{stage} epoch {nxt}/{settings.epochs}",
+                completed=0,
+                status=f"best {best[0]:.3f} m",
+            )
+
+        result = train(
+            model,
+            stage,
+            train_data,
+            val_data,
+            settings,
+            checkpoint=out,
+            history=history,
+            provenance=_provenance(data),
+            on_batch=on_batch,
+            on_epoch=on_epoch,
+        )
+    err.print(
+        f"best {metric} {result.best_metric:.3f} m at epoch {result.best_epoch + 1}; "
+        f"{result.sequences_per_s:.0f} sequences/s; saved {out}"
+    )
+
+
+DataOpt = Annotated[Path, typer.Option("--data", help="Dataset folder (train/ and val/ splits).")]
+OutOpt = Annotated[Path, typer.Option("--out", help="Checkpoint to write (.pt).")]
+InitOpt = Annotated[Path | None, typer.Option("--init", help="Start from this checkpoint.")]
+OverOpt = Annotated[bool, typer.Option("--overwrite", help="Replace an existing --out.")]
+DevOpt = Annotated[str, typer.Option("--device", help="torch device.")]
+ThrOpt = Annotated[int, typer.Option("--threads", help="torch CPU threads (0: torch's default).")]
+_L, _T, _LT = _defaults("localizer"), _defaults("predictor"), _defaults("joint")
+_T_TARGET = Target(_T.target)
+
+
+@train_app.command("localizer")
+def train_localizer(
+    data: DataOpt,
+    out: OutOpt,
+    init: InitOpt = None,
+    localizer: Annotated[
+        LocalizerKind, typer.Option(help="Architecture.")
+    ] = LocalizerKind.transformer,
+    epochs: Annotated[int, typer.Option(min=1)] = _L.epochs,
+    batch_size: Annotated[int, typer.Option(min=1)] = _L.batch_size,
+    lr: Annotated[float, typer.Option(help="Adam learning rate.")] = _L.lr,
+    lambda_dir: Annotated[float, typer.Option(help="Weight of L_dir.")] = _L.lambda_dir,
+    min_displacement: Annotated[
+        float, typer.Option(help="L_dir ignores true steps shorter than this (m).")
+    ] = _L.min_displacement,
+    max_grad_norm: Annotated[float, typer.Option()] = _L.max_grad_norm,
+    seed: Annotated[int, typer.Option()] = _L.seed,
+    overwrite: OverOpt = False,
+    device: DevOpt = "cpu",
+    threads: ThrOpt = 0,
+) -> None:
+    """Stage L: train the localizer (Laplace + L1 + lambda_dir * L_dir)."""
+    s = replace(
+        _L,
+        epochs=epochs,
+        batch_size=batch_size,
+        lr=lr,
+        lambda_dir=lambda_dir,
+        min_displacement=min_displacement,
+        max_grad_norm=max_grad_norm,
+        seed=seed,
+    )
+    _run_training("localizer", data, out, init, overwrite, device, threads, s, localizer.value)
+
+
+@train_app.command("predictor")
+def train_predictor(
+    data: DataOpt,
+    out: OutOpt,
+    init: Annotated[Path, typer.Option("--init", help="Checkpoint with the trained localizer.")],
+    epochs: Annotated[int, typer.Option(min=1)] = _T.epochs,
+    batch_size: Annotated[int, typer.Option(min=1)] = _T.batch_size,
+    lr: Annotated[float, typer.Option(help="Adam learning rate.")] = _T.lr,
+    target: Annotated[Target, typer.Option(help="Future the predictor learns.")] = _T_TARGET,
+    max_grad_norm: Annotated[float, typer.Option()] = _T.max_grad_norm,
+    seed: Annotated[int, typer.Option()] = _T.seed,
+    overwrite: OverOpt = False,
+    device: DevOpt = "cpu",
+    threads: ThrOpt = 0,
+) -> None:
+    """Stage T: train the predictor on the frozen localizer's estimated trajectories."""
+    s = replace(
+        _T,
+        epochs=epochs,
+        batch_size=batch_size,
+        lr=lr,
+        target=target.value,
+        max_grad_norm=max_grad_norm,
+        seed=seed,
+    )
+    _run_training("predictor", data, out, init, overwrite, device, threads, s)
+
+
+@train_app.command("joint")
+def train_joint(
+    data: DataOpt,
+    out: OutOpt,
+    init: Annotated[Path, typer.Option("--init", help="Checkpoint after stages L and T.")],
+    epochs: Annotated[int, typer.Option(min=1)] = _LT.epochs,
+    batch_size: Annotated[int, typer.Option(min=1)] = _LT.batch_size,
+    lr: Annotated[float, typer.Option(help="Predictor learning rate.")] = _LT.lr,
+    lr_localizer: Annotated[
+        float, typer.Option(help="Localizer learning rate.")
+    ] = _LT.lr_localizer,
+    w_loc: Annotated[float, typer.Option(help="Weight of the localization loss.")] = _LT.w_loc,
+    w_traj: Annotated[float, typer.Option(help="Weight of the prediction loss.")] = _LT.w_traj,
+    lambda_dir: Annotated[float, typer.Option(help="Weight of L_dir.")] = _LT.lambda_dir,
+    max_grad_norm: Annotated[float, typer.Option()] = _LT.max_grad_norm,
+    seed: Annotated[int, typer.Option()] = _LT.seed,
+    overwrite: OverOpt = False,
+    device: DevOpt = "cpu",
+    threads: ThrOpt = 0,
+) -> None:
+    """Stage LT: fine-tune both end to end (gradients reach the localizer)."""
+    if w_loc <= 0:
+        raise InputError(f"--w-loc must be > 0 (got {w_loc}): the localizer must stay supervised")
+    s = replace(
+        _LT,
+        epochs=epochs,
+        batch_size=batch_size,
+        lr=lr,
+        lr_localizer=lr_localizer,
+        w_loc=w_loc,
+        w_traj=w_traj,
+        lambda_dir=lambda_dir,
+        max_grad_norm=max_grad_norm,
+        seed=seed,
+    )
+    _run_training("joint", data, out, init, overwrite, device, threads, s)
+
+
+def _fmt(v: float, n: int) -> str:
+    return "-" if n == 0 or not math.isfinite(v) else f"{v:.3f}"
+
+
+def results_table(result, title: str) -> Table:
+    table = Table(title=title)
+    for col in (
+        "distance",
+        "loc frames",
+        "loc ADE (m)",
+        "|Δr| (m)",
+        "pred seqs",
+        "pred ADE (m)",
+        "pred FDE (m)",
+    ):
+        table.add_column(col, justify="right")
+    rows = [("all", result.overall), *result.bins.items()]
+    for name, m in rows:
+        table.add_row(
+            name,
+            str(m.loc_frames),
+            _fmt(m.loc_ade, m.loc_frames),
+            _fmt(m.dist_err, m.loc_frames),
+            str(m.pred_sequences),
+            _fmt(m.pred_ade, m.pred_sequences),
+            _fmt(m.pred_fde, m.pred_sequences),
+        )
+    return table
+
+
+def evaluate_command(
+    data: Annotated[
+        Path,
+        typer.Option(
+            "--data", help="Dataset folder, KITTI train.json or released MonoTransmotion JSON."
+        ),
+    ],
+    model: Annotated[
+        Path | None, typer.Option("--model", help="Checkpoint (default: shipped).")
+    ] = None,
+    split: Annotated[str, typer.Option(help="Split of a dataset folder.")] = "test",
+    predictor: Annotated[
+        PredictorKind, typer.Option(help="Predictor: the checkpoint's, or a rule-based baseline.")
+    ] = PredictorKind.model,
+    official_localizer: Annotated[
+        Path | None, typer.Option(help="Released best_loc_model.pth (instead of --model).")
+    ] = None,
+    official_predictor: Annotated[
+        Path | None, typer.Option(help="Released best_traj_model.pth (with --official-localizer).")
+    ] = None,
+    json_out: Annotated[
+        Path | None, typer.Option("--json", help="Also write the metrics here.")
+    ] = None,
+    batch_size: Annotated[int, typer.Option(min=1)] = 512,
+    device: DevOpt = "cpu",
+    threads: ThrOpt = 0,
+) -> None:
+    """Localization ADE and prediction ADE/FDE, overall and by distance (0-10-20-30 m)."""
+    from mtvideo.model.checkpoint import import_official, load_model
+    from mtvideo.model.convert import load_data
+    from mtvideo.model.evaluate import evaluate
+    from mtvideo.model.mt import MonoTransmotion, build_model
+
+    _setup(device, threads)
+    if json_out is not None and not json_out.parent.is_dir():
+        raise InputError("the output folder does not exist", json_out.parent)
+    if official_localizer is not None:
+        if official_predictor is None:
+            raise InputError("--official-localizer needs --official-predictor too")
+        mt = import_official(official_localizer, official_predictor).to(device)
+    else:
+        mt = load_model(model, device)
+    if predictor is not PredictorKind.model:
+        rule = build_model(predictor=predictor.value).predictor
+        mt = MonoTransmotion(mt.localizer, rule).eval()
+    dataset = load_data(data, split)
+    result = evaluate(mt, dataset, batch_size=batch_size)
+    title = f"{data} ({dataset.seq_len}-step sequences, {len(dataset)})"
+    Console().print(results_table(result, title))
+    if json_out is not None:
+        from mtvideo.io_utils import atomic_open
+
+        with atomic_open(json_out) as fh:
+            json.dump(
+                {
+                    "data": str(data),
+                    "model": str(model),
+                    "split": split,
+                    "predictor": predictor.value,
+                    **result.to_dict(),
+                },
+                fh,
+                indent=2,
+            )
+            fh.write("\n")
 
 
 def register(app: typer.Typer) -> None:
     """Add this stage's commands to ``app``."""
+    app.add_typer(train_app, name="train")
+    app.command("evaluate")(evaluate_command)

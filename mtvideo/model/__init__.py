@@ -1,1 +1,36 @@
-"""The model stage."""
+"""The model stage: MonoTransmotion (sequential BEV localization + trajectory prediction).
+
+Inference::
+
+    from mtvideo.model import load_model
+    mt = load_model(None)            # shipped weights (or a checkpoint path)
+    loc = mt.localize(keypoints_px, K, lengths)
+    future_xy = mt.predict(obs_world_xy)
+
+Training and evaluation: :func:`mtvideo.model.train.train`, :func:`mtvideo.model.evaluate.evaluate`
+and the ``mtvideo train`` / ``mtvideo evaluate`` commands. Data format: :mod:`mtvideo.model.data`.
+"""
+
+from mtvideo.model.checkpoint import import_official, load_checkpoint, load_model, save_checkpoint
+from mtvideo.model.data import TrajectoryData, read_dataset, write_dataset, write_shard
+from mtvideo.model.localizer import Localizer, LocalizerConfig
+from mtvideo.model.mt import Localization, MonoTransmotion, build_model
+from mtvideo.model.predictor import Predictor, PredictorConfig
+
+__all__ = [
+    "Localization",
+    "Localizer",
+    "LocalizerConfig",
+    "MonoTransmotion",
+    "Predictor",
+    "PredictorConfig",
+    "TrajectoryData",
+    "build_model",
+    "import_official",
+    "load_checkpoint",
+    "load_model",
+    "read_dataset",
+    "save_checkpoint",
+    "write_dataset",
+    "write_shard",
+]

@@ -1,0 +1,290 @@
+"""Checkpoints: save/load with config and provenance, and import of the released state_dicts.
+
+A checkpoint is a ``torch.save`` dict (loadable with ``weights_only=True``)::
+
+    {"format": "mtvideo-monotransmotion", "version": 1,
+     "localizer": {"kind", "config", "state_dict"}, "predictor": {"kind", "config", "state_dict"},
+     "history": [per training stage: stage, settings, data provenance, best epoch and metric],
+     "versions": {...}, "created": ISO time}
+
+The released MonoTransmotion files (``best_loc_model.pth``, ``best_traj_model.pth``) are plain
+state_dicts with the released module names and some unused modules; :func:`import_official`
+maps them onto our modules.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import logging
+import re
+from dataclasses import fields
+from importlib import resources
+from pathlib import Path
+
+import torch
+
+from mtvideo.errors import InputError, ResourceError
+from mtvideo.io_utils import atomic_path
+from mtvideo.model.baselines import MonoLocoConfig, RuleConfig
+from mtvideo.model.localizer import LocalizerConfig
+from mtvideo.model.predictor import PredictorConfig
+
+log = logging.getLogger(__name__)
+
+FORMAT = "mtvideo-monotransmotion"
+VERSION = 1
+DEFAULT_WEIGHTS = "monotransmotion.pt"
+CONFIG_TYPES = {
+    ("localizer", "transformer"): LocalizerConfig,
+    ("localizer", "monoloco"): MonoLocoConfig,
+    ("predictor", "transformer"): PredictorConfig,
+    ("predictor", "cv"): RuleConfig,
+    ("predictor", "kalman"): RuleConfig,
+}
+
+
+def _config(part: str, kind: str, config):
+    cls = CONFIG_TYPES[(part, kind)]
+    if config is None:
+        return cls()
+    if isinstance(config, cls):
+        return config
+    known = {f.name for f in fields(cls)}
+    return cls(**{k: v for k, v in dict(config).items() if k in known})
+
+
+def make_module(part: str, kind: str, config=None):
+    """Instantiate the ``part`` ("localizer"/"predictor") of ``kind`` with its config."""
+    from mtvideo.model.mt import LOCALIZERS, PREDICTORS
+
+    registry = LOCALIZERS if part == "localizer" else PREDICTORS
+    if kind not in registry:
+        raise InputError(f"unknown {part} kind {kind!r}; use one of {', '.join(registry)}")
+    return registry[kind](_config(part, kind, config))
+
+
+def _versions() -> dict:
+    import mtvideo
+
+    return {"mtvideo": str(mtvideo.__version__), "torch": str(torch.__version__)}
+
+
+def checkpoint_payload(model, history: list[dict] | None = None) -> dict:
+    def part(module, kind):
+        sd = {k: v.detach().cpu().clone() for k, v in module.state_dict().items()}
+        return {"kind": kind, "config": module.config.to_dict(), "state_dict": sd}
+
+    return {
+        "format": FORMAT,
+        "version": VERSION,
+        "localizer": part(model.localizer, model.localizer_kind),
+        "predictor": part(model.predictor, model.predictor_kind),
+        "history": list(history or []),
+        "versions": _versions(),
+        "created": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+    }
+
+
+def save_checkpoint(path: str | Path, model, history: list[dict] | None = None) -> Path:
+    """Write a checkpoint atomically (a temporary file renamed when complete)."""
+    path = Path(path)
+    if not path.parent.is_dir():
+        raise InputError("the output folder does not exist", path.parent)
+    with atomic_path(path) as tmp:
+        torch.save(checkpoint_payload(model, history), tmp)
+    return path
+
+
+def model_from_payload(payload: dict, where: str | Path = "<checkpoint>"):
+    from mtvideo.model.mt import MonoTransmotion
+
+    if not isinstance(payload, dict) or payload.get("format") != FORMAT:
+        raise InputError(
+            "not an mtvideo checkpoint (no 'format' key); released MonoTransmotion state_dicts "
+            "are imported with mtvideo.model.import_official",
+            where,
+        )
+    if int(payload.get("version", 0)) > VERSION:
+        raise InputError(f"checkpoint version {payload['version']} is newer than {VERSION}", where)
+    mods = []
+    for part in ("localizer", "predictor"):
+        spec = payload[part]
+        module = make_module(part, spec["kind"], spec["config"])
+        try:
+            module.load_state_dict(spec["state_dict"])
+        except RuntimeError as exc:
+            msg = str(exc).splitlines()[0]
+            raise InputError(f"{part} weights do not fit its config: {msg}", where) from exc
+        mods.append(module)
+    return MonoTransmotion(*mods)
+
+
+def load_checkpoint(path: str | Path, device: str = "cpu"):
+    """Load a checkpoint -> (model in eval mode, payload without the weights)."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError("no such checkpoint file", path)
+    try:
+        payload = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # torch raises many types for a corrupt file
+        raise InputError(f"cannot read the checkpoint ({type(exc).__name__})", path) from exc
+    model = model_from_payload(payload, path).to(device).eval()
+    info = {k: v for k, v in payload.items() if k not in ("localizer", "predictor")}
+    info["localizer"] = {k: v for k, v in payload["localizer"].items() if k != "state_dict"}
+    info["predictor"] = {k: v for k, v in payload["predictor"].items() if k != "state_dict"}
+    return model, info
+
+
+def default_weights_path() -> Path | None:
+    """The shipped weights (``mtvideo/weights/monotransmotion.pt``) if installed."""
+    try:
+        p = resources.files("mtvideo").joinpath("weights", DEFAULT_WEIGHTS)
+    except ModuleNotFoundError:
+        return None
+    return Path(str(p)) if p.is_file() else None
+
+
+def load_model(path: str | Path | None = None, device: str = "cpu"):
+    """The model for inference: a checkpoint path, or None for the shipped default weights."""
+    if path is None:
+        found = default_weights_path()
+        if found is None:
+            raise ResourceError(
+                f"no shipped MonoTransmotion weights (mtvideo/weights/{DEFAULT_WEIGHTS} is not "
+                "installed yet); train one with `mtvideo train` and pass the checkpoint's path"
+            )
+        path = found
+    return load_checkpoint(path, device)[0]
+
+
+# -- the released state_dicts ---------------------------------------------------------------
+
+OFFICIAL_LOCALIZER_RENAMES = (
+    (r"^fc_in_traj\.", "embed."),
+    (r"^double_id_encoder\.learned_encoding\.weight$", "time_embedding.weight"),
+    (r"^local_former\.layers\.", "encoder.layers."),
+    (r"^regression_head\.", "head."),
+)
+OFFICIAL_LOCALIZER_UNUSED = (r"^fc_out_traj\.",)
+OFFICIAL_PREDICTOR_RENAMES = (
+    (r"^fc_in_traj\.", "embed."),
+    (r"^fc_out_traj\.", "out."),
+    (r"^double_id_encoder\.learned_encoding\.weight$", "time_embedding.weight"),
+    (r"^double_id_encoder\.person_encoding\.weight$", "agent_embedding.weight"),
+    (r"^local_former\.layers\.", "local_encoder.layers."),
+    (r"^global_former\.layers\.", "global_encoder.layers."),
+)
+OFFICIAL_PREDICTOR_UNUSED = (
+    r"^id_encoder\.",
+    r"^fc_in_(3dbb|2dbb|3dpose|2dpose)\.",
+    r"^(bb3d|bb2d|pose3d|pose2d)_encoder\.",
+    r"^scale$",
+)
+
+
+def _plain_state_dict(obj, where) -> dict:
+    if isinstance(obj, str | Path):
+        where = obj
+        try:
+            obj = torch.load(obj, map_location="cpu", weights_only=True)
+        except FileNotFoundError as exc:
+            raise InputError("no such file", obj) from exc
+        except Exception as exc:
+            raise InputError(f"cannot read the state_dict ({type(exc).__name__})", obj) from exc
+    if isinstance(obj, dict) and isinstance(obj.get("model"), dict):
+        obj = obj["model"]  # the released save_checkpoint() wrapper
+    if not isinstance(obj, dict):
+        raise InputError("expected a state_dict (a dict of tensors)", where)
+    return {re.sub(r"^module\.", "", k): v for k, v in obj.items()}
+
+
+def _rename(sd: dict, renames, unused, where) -> dict:
+    out, unknown = {}, []
+    for key, value in sd.items():
+        if any(re.search(p, key) for p in unused):
+            continue
+        for pattern, repl in renames:
+            if re.search(pattern, key):
+                out[re.sub(pattern, repl, key)] = value
+                break
+        else:
+            unknown.append(key)
+    if unknown:
+        raise InputError(
+            f"unexpected keys for a released MonoTransmotion model: {unknown[:5]}", where
+        )
+    return out
+
+
+def _count_layers(sd: dict, prefix: str) -> int:
+    idx = {int(m.group(1)) for k in sd if (m := re.match(rf"^{prefix}\.layers\.(\d+)\.", k))}
+    return max(idx) + 1 if idx else 0
+
+
+def official_localizer(sd, n_heads: int = 2, causal: bool = True):
+    """Released localization state_dict (or its path) -> our :class:`Localizer`."""
+    from mtvideo.model.localizer import Localizer
+
+    where = sd if isinstance(sd, str | Path) else "<localizer state_dict>"
+    ours = _rename(
+        _plain_state_dict(sd, where), OFFICIAL_LOCALIZER_RENAMES, OFFICIAL_LOCALIZER_UNUSED, where
+    )
+    try:
+        cfg = LocalizerConfig(
+            seq_len=ours["time_embedding.weight"].shape[0],
+            d_model=ours["embed.weight"].shape[0],
+            n_heads=n_heads,
+            n_layers=_count_layers(ours, "encoder"),
+            dim_feedforward=ours["encoder.layers.0.linear1.weight"].shape[0],
+            head_hidden=ours["head.0.weight"].shape[0],
+            causal=causal,
+            zero_missing=False,  # the released inputs keep whatever the detector wrote
+        )
+    except KeyError as exc:
+        raise InputError(f"missing key for {exc.args[0]!r}", where) from exc
+    module = Localizer(cfg)
+    _load(module, ours, where)
+    return module
+
+
+def official_predictor(sd, n_heads: int = 4, obs_len: int = 4):
+    """Released trajectory state_dict (or its path) -> our :class:`Predictor`."""
+    from mtvideo.model.predictor import Predictor
+
+    where = sd if isinstance(sd, str | Path) else "<predictor state_dict>"
+    ours = _rename(
+        _plain_state_dict(sd, where), OFFICIAL_PREDICTOR_RENAMES, OFFICIAL_PREDICTOR_UNUSED, where
+    )
+    try:
+        ours["agent_embedding.weight"] = ours["agent_embedding.weight"][:1]  # agent 0 only
+        seq = ours["time_embedding.weight"].shape[0]
+        cfg = PredictorConfig(
+            obs_len=obs_len,
+            pred_len=seq - obs_len,
+            d_model=ours["embed.weight"].shape[0],
+            n_heads=n_heads,
+            n_local_layers=_count_layers(ours, "local_encoder"),
+            n_global_layers=_count_layers(ours, "global_encoder"),
+            dim_feedforward=ours["local_encoder.layers.0.linear1.weight"].shape[0],
+        )
+    except KeyError as exc:
+        raise InputError(f"missing key for {exc.args[0]!r}", where) from exc
+    module = Predictor(cfg)
+    _load(module, ours, where)
+    return module
+
+
+def _load(module, sd, where) -> None:
+    try:
+        module.load_state_dict(sd)
+    except RuntimeError as exc:
+        raise InputError(f"weights do not fit: {str(exc).splitlines()[0]}", where) from exc
+
+
+def import_official(localizer_sd, predictor_sd, causal: bool = True):
+    """The released pair of state_dicts (dicts or paths) -> :class:`MonoTransmotion` (eval)."""
+    from mtvideo.model.mt import MonoTransmotion
+
+    return MonoTransmotion(
+        official_localizer(localizer_sd, causal=causal), official_predictor(predictor_sd)
+    ).eval()

@@ -1,0 +1,190 @@
+"""The combined model: localizer + predictor, with the inference API the pipeline uses.
+
+mt = load_model(None)                      # the shipped weights, or a checkpoint path
+loc = mt.localize(keypoints_px, K, lengths)  # (B, T, 17, 3) pixels -> Localization
+future = mt.predict(obs_world_xy)          # (B, 4, 2) world metres -> (B, 6, 2)
+"""
+
+from __future__ import annotations
+
+import contextlib
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import nn
+
+from mtvideo.model.baselines import ConstantVelocity, KalmanPredictor, MonoLocoMLP
+from mtvideo.model.geometry import cam_to_world, normalize_keypoints
+from mtvideo.model.localizer import Localizer, decode
+from mtvideo.model.predictor import Predictor
+
+LOCALIZERS = {"transformer": Localizer, "monoloco": MonoLocoMLP}
+PREDICTORS = {"transformer": Predictor, "cv": ConstantVelocity, "kalman": KalmanPredictor}
+
+
+@dataclass(frozen=True, eq=False)
+class Localization:
+    """Per-step localization of B tracks of T steps (NumPy float32; NaN past a track's length).
+
+    Attributes:
+        xyz_cam: (B, T, 3) person centre in the camera frame, metres (x right, y down, z fwd).
+        distance_m: (B, T) distance camera -> person, metres.
+        sigma_m: (B, T) Laplace scale b of the distance, metres (the aleatoric uncertainty).
+        box_size_m: (B, T, 3) estimated h, w, l, metres.
+        alpha: (B, T) allocentric yaw, rad.
+        valid: (B, T) bool, False past each track's length.
+    """
+
+    xyz_cam: np.ndarray
+    distance_m: np.ndarray
+    sigma_m: np.ndarray
+    box_size_m: np.ndarray
+    alpha: np.ndarray
+    valid: np.ndarray
+
+    def __post_init__(self) -> None:
+        B, T = self.valid.shape
+        for name, shape in (("xyz_cam", (B, T, 3)), ("distance_m", (B, T)), ("sigma_m", (B, T))):
+            if getattr(self, name).shape != shape:
+                raise ValueError(f"Localization.{name} must have shape {shape}")
+
+
+@contextlib.contextmanager
+def _eval_mode(module: nn.Module):
+    was = module.training
+    module.eval()
+    try:
+        yield
+    finally:
+        module.train(was)
+
+
+def _as_tensor(a, dtype=torch.float32) -> torch.Tensor:
+    if isinstance(a, torch.Tensor):
+        return a.detach().to("cpu", dtype)
+    return torch.as_tensor(np.asarray(a), dtype=dtype)
+
+
+class MonoTransmotion(nn.Module):
+    """BEV localization from 2D poses followed by trajectory prediction."""
+
+    def __init__(self, localizer: nn.Module, predictor: nn.Module) -> None:
+        super().__init__()
+        self.localizer = localizer
+        self.predictor = predictor
+
+    @property
+    def localizer_kind(self) -> str:
+        return next(k for k, c in LOCALIZERS.items() if isinstance(self.localizer, c))
+
+    @property
+    def predictor_kind(self) -> str:
+        return next(k for k, c in PREDICTORS.items() if isinstance(self.predictor, c))
+
+    @property
+    def obs_len(self) -> int:
+        return self.predictor.config.obs_len
+
+    @property
+    def pred_len(self) -> int:
+        return self.predictor.config.pred_len
+
+    @property
+    def device(self) -> torch.device:
+        p = next(self.parameters(), None)
+        return p.device if p is not None else torch.device("cpu")
+
+    # -- differentiable pieces (training) --------------------------------------------------
+
+    def inputs(self, keypoints_px: torch.Tensor, K: torch.Tensor) -> torch.Tensor:
+        """(B, T, 17, 3) pixels, K (B, 3, 3) -> (B, T, 34) normalised localizer input."""
+        return normalize_keypoints(keypoints_px, K[:, None], self.localizer.config.zero_missing)
+
+    def localize_world(self, x, valid, R_world_from_cam, cam_center):
+        """Raw outputs (B, T, 9) and world positions (B, T, 3), differentiable."""
+        raw = self.localizer(x, valid)
+        world = cam_to_world(decode(raw).xyz_cam, R_world_from_cam, cam_center)
+        return raw, world
+
+    def predict_relative(self, obs_world_xy: torch.Tensor) -> torch.Tensor:
+        """(B, obs, 2) world -> (B, pred, 2) world; relative to the last observed step inside."""
+        anchor = obs_world_xy[:, -1:]
+        return self.predictor(obs_world_xy - anchor) + anchor
+
+    def localize_raw(self, x: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
+        """Causal raw outputs for sequences of any length (sliding window past ``seq_len``)."""
+        L = self.localizer.config.seq_len
+        B, T, _ = x.shape
+        if L <= 0 or T <= L:
+            return self.localizer(x, valid)
+        head = self.localizer(x[:, :L], valid[:, :L])
+        # windows ending at t = L..T-1, each of length L; keep each window's last frame
+        xw = x.unfold(1, L, 1)[:, 1:].permute(0, 1, 3, 2).reshape(-1, L, x.shape[-1])
+        vw = valid.unfold(1, L, 1)[:, 1:].reshape(-1, L)
+        tail = self.localizer(xw, vw)[:, -1].reshape(B, T - L, -1)
+        return torch.cat([head, tail], 1)
+
+    # -- inference API ------------------------------------------------------------------------
+
+    def localize(self, keypoints_px, K, lengths=None) -> Localization:
+        """Localize B tracks: keypoints (B, T, 17, 3) pixels + confidence, K (B, 3, 3) or (3, 3),
+        lengths (B,) valid steps per track (None: all T). Causal: step t uses steps <= t."""
+        kps = _as_tensor(keypoints_px)
+        if kps.ndim != 4 or kps.shape[2:] != (17, 3):
+            raise ValueError(f"keypoints must have shape (B, T, 17, 3), got {tuple(kps.shape)}")
+        B, T = kps.shape[:2]
+        Kt = _as_tensor(K)
+        if Kt.shape == (3, 3):
+            Kt = Kt.expand(B, 3, 3)
+        if Kt.shape != (B, 3, 3):
+            raise ValueError(f"K must have shape (3, 3) or ({B}, 3, 3), got {tuple(Kt.shape)}")
+        if lengths is None:
+            valid = torch.ones(B, T, dtype=torch.bool)
+        else:
+            n = _as_tensor(lengths, torch.int64).reshape(B)
+            valid = torch.arange(T)[None] < n[:, None]
+        dev = self.device
+        with torch.inference_mode(), _eval_mode(self):
+            kps = torch.nan_to_num(kps) * valid[..., None, None]
+            x = self.inputs(kps.to(dev), Kt.to(dev))
+            d = decode(self.localize_raw(x, valid.to(dev)))
+            nan = torch.tensor(float("nan"))
+
+            def out(t: torch.Tensor) -> np.ndarray:
+                m = valid.reshape(valid.shape + (1,) * (t.dim() - 2))
+                return torch.where(m, t.float().cpu(), nan).numpy()
+
+            return Localization(
+                xyz_cam=out(d.xyz_cam),
+                distance_m=out(torch.abs(d.r)),
+                sigma_m=out(d.sigma_m),
+                box_size_m=out(d.box_size),
+                alpha=out(d.alpha),
+                valid=valid.numpy(),
+            )
+
+    def predict(self, obs_world_xy) -> np.ndarray:
+        """Future world XY (B, pred, 2) from the observed (B, obs, 2); NaN rows stay NaN."""
+        obs = _as_tensor(obs_world_xy)
+        if obs.ndim != 3 or obs.shape[1:] != (self.obs_len, 2):
+            raise ValueError(
+                f"obs_world_xy must have shape (B, {self.obs_len}, 2), got {tuple(obs.shape)}"
+            )
+        with torch.inference_mode(), _eval_mode(self):
+            return self.predict_relative(obs.to(self.device)).float().cpu().numpy()
+
+
+def build_model(
+    localizer: str = "transformer",
+    predictor: str = "transformer",
+    localizer_config=None,
+    predictor_config=None,
+) -> MonoTransmotion:
+    """A fresh (untrained) model from kinds and configs (dataclass or dict)."""
+    from mtvideo.model.checkpoint import make_module
+
+    return MonoTransmotion(
+        make_module("localizer", localizer, localizer_config),
+        make_module("predictor", predictor, predictor_config),
+    )

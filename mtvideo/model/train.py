@@ -1,0 +1,249 @@
+"""Training stages L (localizer), T (predictor, localizer frozen) and LT (joint, end to end).
+
+Every stage shuffles the training sequences each epoch (seeded), evaluates a validation metric
+after each epoch on the validation split only (L: localization ADE; T and LT: prediction ADE),
+and keeps the weights of the best epoch. In LT the camera->world transform is done in torch, so
+the prediction loss reaches the localizer, and the localization loss is weighted ``w_loc > 0``.
+"""
+
+from __future__ import annotations
+
+import copy
+import logging
+import math
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from mtvideo.errors import InputError
+from mtvideo.model.batches import Prepared, prepare
+from mtvideo.model.checkpoint import save_checkpoint
+from mtvideo.model.data import TrajectoryData
+from mtvideo.model.evaluate import localization_errors, localize_prepared, prediction_errors
+from mtvideo.model.losses import localization_loss, trajectory_loss
+
+log = logging.getLogger(__name__)
+
+STAGES = ("localizer", "predictor", "joint")
+
+
+@dataclass(frozen=True)
+class TrainSettings:
+    """Hyperparameters of one stage (defaults: :data:`STAGE_DEFAULTS`).
+
+    ``lr`` is the learning rate of the module the stage trains (the predictor in ``joint``);
+    ``lr_localizer`` that of the localizer in ``joint``. ``target`` is what the predictor learns
+    to reach: ``estimated`` (the localizer's own estimate of the future steps, the paper's choice
+    for T) or ``truth`` (the true future, always used in ``joint``, where an estimated target
+    would let the localizer make the future easy instead of right).
+    """
+
+    epochs: int = 200
+    batch_size: int = 512
+    lr: float = 2e-3
+    lr_localizer: float = 1e-5
+    lambda_dir: float = 0.05
+    min_displacement: float = 0.1
+    w_loc: float = 1.0
+    w_traj: float = 1.0
+    max_grad_norm: float = 1.0
+    target: str = "estimated"
+    seed: int = 0
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+STAGE_DEFAULTS = {
+    "localizer": TrainSettings(),
+    "predictor": TrainSettings(epochs=50, batch_size=32, lr=1e-4),
+    "joint": TrainSettings(epochs=50, batch_size=32, lr=8e-5, lr_localizer=1e-5, target="truth"),
+}
+
+
+@dataclass
+class EpochLog:
+    epoch: int
+    train_loss: float
+    metric: float
+    improved: bool
+    seconds: float
+
+
+@dataclass
+class TrainResult:
+    stage: str
+    metric_name: str
+    best_epoch: int
+    best_metric: float
+    epochs: list[EpochLog] = field(default_factory=list)
+    sequences_per_s: float = float("nan")
+
+    def history_entry(self, settings: TrainSettings, provenance: dict) -> dict:
+        return {
+            "stage": self.stage,
+            "settings": settings.to_dict(),
+            "data": provenance,
+            "metric": self.metric_name,
+            "best_epoch": self.best_epoch,
+            "best_metric": self.best_metric,
+            "epochs_run": len(self.epochs),
+            "val_curve": [e.metric for e in self.epochs],
+        }
+
+
+def _select(p: Prepared, stage: str, obs: int, pred: int, where: str) -> torch.Tensor:
+    if stage == "localizer":
+        idx = p.targets.valid.any(1)
+    else:
+        if p.x.shape[1] < obs + pred:
+            raise InputError(
+                f"sequences of {p.x.shape[1]} steps; the predictor needs {obs + pred}", where
+            )
+        idx = p.detected[:, :obs].all(1) & p.has_truth[:, obs : obs + pred].any(1)
+    idx = torch.nonzero(idx).flatten()
+    if idx.numel() == 0:
+        raise InputError(f"no usable sequences for the {stage} stage", where)
+    return idx
+
+
+def train(
+    model,
+    stage: str,
+    train_data: TrajectoryData,
+    val_data: TrajectoryData,
+    settings: TrainSettings | None = None,
+    *,
+    checkpoint: str | Path | None = None,
+    history: list[dict] | None = None,
+    provenance: dict | None = None,
+    on_batch: Callable[[int, int], None] | None = None,
+    on_epoch: Callable[[EpochLog], None] | None = None,
+) -> TrainResult:
+    """Train ``model`` in place for ``stage``; the best validation epoch's weights are kept.
+
+    ``checkpoint``: written (atomically) whenever the validation metric improves, with
+    ``history`` (earlier stages) + this stage's entry. ``on_batch(done, total)`` and
+    ``on_epoch(log)`` report progress.
+    """
+    if stage not in STAGES:
+        raise InputError(f"unknown stage {stage!r}; use one of {', '.join(STAGES)}")
+    s = settings or STAGE_DEFAULTS[stage]
+    if stage == "joint" and s.target != "truth":
+        s = replace(s, target="truth")
+    if s.target not in ("estimated", "truth"):
+        raise InputError(f"unknown target {s.target!r}; use estimated or truth")
+    torch.manual_seed(s.seed)
+    gen = torch.Generator().manual_seed(s.seed)
+    dev = model.device
+    zm = model.localizer.config.zero_missing
+    ptr = prepare(train_data, zm, dev)
+    pval = prepare(val_data, zm, dev)
+    obs, pred = model.obs_len, model.pred_len
+    idx_train = _select(ptr, stage, obs, pred, train_data.source or "train data")
+    _select(pval, stage, obs, pred, val_data.source or "validation data")
+    metric_name = "val_loc_ade_m" if stage == "localizer" else "val_pred_ade_m"
+    provenance = dict(provenance or {})
+    provenance.setdefault("train", train_data.source)
+    provenance.setdefault("val", val_data.source)
+    provenance.update(n_train=len(train_data), n_val=len(val_data))
+
+    params_loc = list(model.localizer.parameters())
+    params_pred = list(model.predictor.parameters())
+    opts = []
+    if stage == "localizer":
+        opts.append((torch.optim.Adam(params_loc, lr=s.lr), params_loc))
+    elif stage == "predictor":
+        opts.append((torch.optim.Adam(params_pred, lr=s.lr), params_pred))
+    else:
+        opts.append((torch.optim.Adam(params_loc, lr=s.lr_localizer), params_loc))
+        opts.append((torch.optim.Adam(params_pred, lr=s.lr), params_pred))
+    if stage != "localizer" and not params_pred:
+        raise InputError(f"the {model.predictor_kind} predictor has nothing to train")
+
+    frozen_world = None
+    if stage == "predictor":  # the frozen localizer's estimates never change: compute them once
+        frozen_world, _ = localize_prepared(model, ptr)
+        frozen_world = frozen_world.to(dev)
+
+    def validate() -> float:
+        if stage == "localizer":
+            bev, _, _ = localization_errors(model, pval)
+            return float(np.mean(bev))
+        ade, _, _ = prediction_errors(model, pval, obs, pred)
+        return float(np.mean(ade))
+
+    result = TrainResult(stage, metric_name, best_epoch=-1, best_metric=math.inf)
+    best_state = copy.deepcopy(model.state_dict())
+    n_batches = math.ceil(len(idx_train) / s.batch_size)
+    seen, train_time = 0, 0.0
+    for epoch in range(s.epochs):
+        t0 = time.perf_counter()
+        model.localizer.train(stage != "predictor")
+        model.predictor.train(stage != "localizer")
+        order = idx_train[torch.randperm(len(idx_train), generator=gen)]
+        total, count = 0.0, 0
+        for b in range(n_batches):
+            bi = order[b * s.batch_size : (b + 1) * s.batch_size].to(dev)
+            x, det, tgt = ptr.batch(bi)
+            for opt, _ in opts:
+                opt.zero_grad(set_to_none=True)
+            if stage == "localizer":
+                loss, _, _ = localization_loss(
+                    model.localizer(x, det), tgt, s.lambda_dir, s.min_displacement
+                )
+            elif stage == "predictor":
+                loss = _traj_loss(model, frozen_world[bi], tgt, det, obs, pred, s.target)
+            else:
+                raw, world = model.localize_world(x, det, tgt.R_world_from_cam, tgt.cam_center)
+                loss_loc, _, _ = localization_loss(raw, tgt, s.lambda_dir, s.min_displacement)
+                loss_traj = _traj_loss(model, world, tgt, det, obs, pred, "truth")
+                loss = s.w_loc * loss_loc + s.w_traj * loss_traj
+            if not torch.isfinite(loss):
+                raise FloatingPointError(f"non-finite loss at epoch {epoch}, batch {b}")
+            loss.backward()
+            for opt, params in opts:
+                torch.nn.utils.clip_grad_norm_(params, s.max_grad_norm)
+                opt.step()
+            total += loss.detach().item() * len(bi)
+            count += len(bi)
+            if on_batch:
+                on_batch(b + 1, n_batches)
+        train_time += time.perf_counter() - t0
+        seen += count
+        metric = validate()
+        improved = metric < result.best_metric
+        if improved:
+            result.best_metric, result.best_epoch = metric, epoch
+            best_state = copy.deepcopy(model.state_dict())
+            if checkpoint is not None:
+                entry = result.history_entry(s, provenance)
+                save_checkpoint(checkpoint, model, [*(history or []), entry])
+        ep = EpochLog(epoch, total / max(count, 1), metric, improved, time.perf_counter() - t0)
+        result.epochs.append(ep)
+        log.debug("epoch %d loss %.4f %s %.3f", epoch, ep.train_loss, metric_name, metric)
+        if on_epoch:
+            on_epoch(ep)
+    model.load_state_dict(best_state)
+    model.eval()
+    result.sequences_per_s = seen / train_time if train_time > 0 else float("nan")
+    if checkpoint is not None and result.best_epoch >= 0:
+        save_checkpoint(checkpoint, model, [*(history or []), result.history_entry(s, provenance)])
+    return result
+
+
+def _traj_loss(model, world, tgt, det, obs: int, pred: int, target: str) -> torch.Tensor:
+    xy = world[..., :2]
+    out = model.predict_relative(xy[:, :obs])
+    if target == "estimated":
+        goal = xy[:, obs : obs + pred].detach()
+        mask = det[:, obs : obs + pred]
+    else:
+        goal = tgt.pos_world[:, obs : obs + pred, :2]
+        truth = tgt.valid if tgt.has_truth is None else tgt.has_truth
+        mask = truth[:, obs : obs + pred]
+    return trajectory_loss(out, goal, mask)

@@ -1,0 +1,42 @@
+"""A short training run on pinhole-projected skeletons must learn, not just run."""
+
+from __future__ import annotations
+
+import torch
+
+from mtvideo.model import LocalizerConfig, build_model
+from mtvideo.model.batches import prepare
+from mtvideo.model.evaluate import evaluate
+from mtvideo.model.geometry import cam_to_world, world_to_cam
+from mtvideo.model.toy import make_toy_dataset
+from mtvideo.model.train import TrainSettings, train
+
+
+def _trivial_ade(train_data, val_data) -> float:
+    """Every frame at the mean training position in the camera frame (BEV error, metres)."""
+    t, v = prepare(train_data).targets, prepare(val_data).targets
+    mean = world_to_cam(t.pos_world, t.R_world_from_cam, t.cam_center)[t.valid].mean(0)
+    est = cam_to_world(mean.expand_as(v.pos_world), v.R_world_from_cam, v.cam_center)
+    return float((est[..., :2] - v.pos_world[..., :2]).norm(dim=-1)[v.valid].mean())
+
+
+def test_localizer_learns_well_below_a_trivial_baseline():
+    torch.set_num_threads(2)
+    train_data, val_data = make_toy_dataset(1500, seed=1), make_toy_dataset(300, seed=2)
+    # the released architecture, narrower so that the run takes seconds
+    cfg = LocalizerConfig(d_model=64, n_layers=2, dim_feedforward=256, head_hidden=256)
+    model = build_model(localizer_config=cfg)
+    before = evaluate(model, val_data).overall.loc_ade
+    result = train(
+        model, "localizer", train_data, val_data, TrainSettings(epochs=12, batch_size=64, lr=1e-3)
+    )
+    after = evaluate(model, val_data).overall
+    trivial = _trivial_ade(train_data, val_data)
+    print(
+        f"loc ADE: untrained {before:.2f} m, trivial {trivial:.2f} m, trained {after.loc_ade:.2f} m"
+    )
+    assert after.loc_ade == result.best_metric  # the kept weights are the best validation epoch
+    assert trivial > 5.0
+    assert after.loc_ade < 0.4 * trivial
+    assert after.dist_err < 0.4 * trivial
+    assert result.epochs[result.best_epoch].improved
