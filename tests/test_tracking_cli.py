@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import dataclasses
-import subprocess
 import sys
 
 import pytest
 import typer
 from typer.testing import CliRunner
 
-from mtvideo.cli.app import app
+from mtvideo.cli.app import app, main
 from mtvideo.errors import InputError
 from mtvideo.tracking import TrackerConfig
 from mtvideo.tracking.mot_io import read_mot
@@ -80,16 +79,15 @@ def test_bad_detection_files(tmp_path, content, message):
     assert "\n" not in str(info.value)
 
 
-def test_cli_error_is_one_line_and_exit_2(tmp_path):
+def test_cli_error_is_one_line_and_exit_2(tmp_path, monkeypatch, capsys):
     det = tmp_path / "det.txt"
     det.write_text("1,-1,10,10,20,40,0.9\n1,-1,10,oops,20,40,0.9\n")
-    proc = subprocess.run(
-        [sys.executable, "-c", "from mtvideo.cli import main; main()", "track", str(det),
-         "-o", str(tmp_path / "t.txt")],
-        capture_output=True, text=True, check=False,
-    )  # fmt: skip
-    assert proc.returncode == 2
-    assert "det.txt" in proc.stderr and "line 2" in proc.stderr
+    monkeypatch.setattr(sys, "argv", ["mtvideo", "track", str(det), "-o", str(tmp_path / "t.txt")])
+    with pytest.raises(SystemExit) as exit_info:
+        main()
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert "det.txt" in err and "line 2" in err and len(err.splitlines()) == 1
     assert not (tmp_path / "t.txt").exists()
 
 

@@ -15,6 +15,7 @@ torso and legs.
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 from typing import Protocol
 
@@ -55,7 +56,7 @@ def _region_hist(hsv: np.ndarray, mask: np.ndarray) -> np.ndarray | None:
     total = hist.sum()
     if total <= 0:
         return None
-    return np.sqrt(hist / total) / np.sqrt(2.0)  # two histograms of sum 1 each → unit norm
+    return np.sqrt(hist / total)  # HS and V each sum to half: unit norm, BC = their mean
 
 
 def _combine(parts: list[tuple[np.ndarray | None, float]]) -> np.ndarray:
@@ -157,7 +158,9 @@ class TorchScriptReID:
         if not path.is_file():
             raise InputError("ReID model not found (give the path of a TorchScript file)", path)
         try:
-            self._model = torch.jit.load(str(path), map_location="cpu").eval()
+            with warnings.catch_warnings():  # torch ≥ 2.10 marks TorchScript as deprecated
+                warnings.simplefilter("ignore", FutureWarning)
+                self._model = torch.jit.load(str(path), map_location="cpu").eval()
         except Exception as exc:  # torch raises RuntimeError or ValueError on bad files
             raise InputError(f"not a TorchScript model ({exc.__class__.__name__})", path) from exc
         self._torch = torch

@@ -18,8 +18,11 @@ class TrackerConfig:
         iou_threshold: minimum IoU of an accepted match (quick path: strictly above it).
         delta_t: frames between the observations OCM measures a direction from.
         inertia: weight of OCM's direction-consistency term.
-        appearance: use the appearance cost (needs the frames).
-        cmc: compensate camera motion (needs the frames; off for a static camera).
+        appearance: use the appearance cost (only on frames given with ``update``; it fixed
+            every swap in synthetic meet-and-turn-back crossings and changed nothing on the
+            example clip, see docs/tracking.md).
+        cmc: compensate camera motion (only on frames given; about 10 ms a 768×576 frame,
+            switch it off for a camera known to be static).
         adaptive_weighting: Deep OC-SORT's adaptive weighting of the appearance cost.
         w_association_emb: weight of the appearance cost.
         alpha_fixed_emb: appearance EMA factor of a fully trusted detection.
@@ -36,8 +39,8 @@ class TrackerConfig:
     iou_threshold: float = 0.3
     delta_t: int = 3
     inertia: float = 0.2
-    appearance: bool = False
-    cmc: bool = False
+    appearance: bool = True
+    cmc: bool = True
     adaptive_weighting: bool = True
     w_association_emb: float = 0.75
     alpha_fixed_emb: float = 0.95
