@@ -20,7 +20,7 @@ import zipfile
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field
-from multiprocessing import get_context
+from multiprocessing import get_all_start_methods, get_context
 from pathlib import Path
 
 import numpy as np
@@ -109,7 +109,7 @@ class SynthSettings:
         return {"train": n - n_val - n_test, "val": n_val, "test": n_test}
 
 
-def _horizontal_range(hc, pitch, vhalf, hfov_ok, height, rmin, rmax, z_req):
+def _horizontal_range(hc, pitch, vhalf, height, rmin, rmax, z_req):
     """Feasible horizontal distances so that the point at height z_req and the head are in the
     vertical view and the 3D distance to the body centre lies in [rmin, rmax]."""
     dz = hc - height / 2
@@ -126,7 +126,7 @@ def _horizontal_range(hc, pitch, vhalf, hfov_ok, height, rmin, rmax, z_req):
         (top_edge > 1e-3) & (head_drop > 0), head_drop / np.tan(np.maximum(top_edge, 1e-3)), np.inf
     )
     d_hi = np.minimum(d_hi, lim)
-    return d_lo, d_hi, hfov_ok
+    return d_lo, d_hi
 
 
 def simulate(
@@ -170,9 +170,7 @@ def simulate(
     vhalf = np.arctan(cams.image_size[:, 1] / 2 / fy)
     z_req = np.where(rng.random(m) < 0.75, 0.0, 0.5 * height)  # feet in view, or only the hips
     rmin, rmax = settings.distance_range
-    d_lo, d_hi, _ = _horizontal_range(
-        c_ref[:, 2], pitch, vhalf, None, height, rmin + 0.3, rmax - 1.0, z_req
-    )
+    d_lo, d_hi = _horizontal_range(c_ref[:, 2], pitch, vhalf, height, rmin + 0.3, rmax - 1.0, z_req)
     feasible = d_hi > d_lo
     d = d_lo + rng.random(m) ** 1.25 * np.clip(d_hi - d_lo, 0, None)  # a little more near
     d = np.where(feasible, d, rmin + 5.0)
@@ -350,7 +348,7 @@ def generate_dataset(
             if progress:
                 progress(done)
     else:
-        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as ex:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=_mp_context()) as ex:
             for _, k in ex.map(_make_shard, jobs):
                 done += k
                 if progress:
@@ -381,6 +379,14 @@ def generate_dataset(
         fh.write("\n")
     log.info("wrote %d sequences to %s", n, os.fspath(out))
     return meta
+
+
+def _mp_context():
+    """``fork`` where available: spawned workers would re-import the caller's ``__main__`` (for
+    the CLI that is every stage, torch included, ~0.6 GB per worker); the workers only run NumPy
+    code of this module and never touch torch, threads or the console."""
+    methods = get_all_start_methods()
+    return get_context("fork" if "fork" in methods else "spawn")
 
 
 def _jsonable(obj):
