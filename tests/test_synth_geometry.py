@@ -122,3 +122,9 @@ def test_gait_swings_with_speed_and_world_placement_faces_yaw():
     world = body_to_world(kp, np.zeros((2000, 10, 2)), yaw)
     nose_ahead = world[:, :, 0, 1] - (world[:, :, 5, 1] + world[:, :, 6, 1]) / 2
     assert (nose_ahead > 0).mean() > 0.95
+
+
+def test_roll_tips_the_right_side_down():
+    R = rotation_world_from_cam(np.array(0.3), np.array(0.0), np.array(np.deg2rad(5.0)))
+    assert R[2, 0] < 0  # the camera's x (right) axis points slightly down in the world
+    np.testing.assert_allclose(np.cross(R[:, 0], R[:, 1]), R[:, 2], atol=1e-12)  # right-handed

@@ -38,7 +38,7 @@ class Cameras:
 
 def rotation_world_from_cam(yaw: np.ndarray, pitch: np.ndarray, roll: np.ndarray) -> np.ndarray:
     """R (..., 3, 3) for optical-axis heading ``yaw`` (from +X toward +Y), ``pitch`` (down
-    positive) and ``roll`` (about the optical axis, clockwise in the image positive)."""
+    positive) and ``roll`` (about the optical axis; positive tips the camera's right side down)."""
     cy, sy = np.cos(yaw), np.sin(yaw)
     cp, sp = np.cos(pitch), np.sin(pitch)
     fwd = np.stack([cp * cy, cp * sy, -sp], -1)
