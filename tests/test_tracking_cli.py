@@ -94,3 +94,38 @@ def test_cli_error_is_one_line_and_exit_2(tmp_path, monkeypatch, capsys):
 def test_missing_file(tmp_path):
     with pytest.raises(InputError, match="not found"):
         read_mot(tmp_path / "nope.txt")
+
+
+def test_track_with_video(tmp_path):
+    """--video: appearance and camera motion run on the frames; provenance is written."""
+    import cv2
+    import numpy as np
+
+    video = tmp_path / "clip.mp4"
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"mp4v"), 10.0, (160, 120))
+    rng = np.random.default_rng(0)
+    background = (rng.random((120, 160, 3)) * 255).astype(np.uint8)
+    lines = []
+    for f in range(1, 13):
+        img = background.copy()
+        x = 20 + 5 * f
+        cv2.rectangle(img, (x, 30), (x + 20, 90), (0, 0, 220), -1)
+        writer.write(img)
+        lines.append(f"{f},-1,{x},30,20,60,0.9,-1,-1,-1")
+    writer.release()
+    det = tmp_path / "det.txt"
+    det.write_text("\n".join(lines) + "\n")
+    out = tmp_path / "tracks.txt"
+    result = runner.invoke(app, ["track", str(det), "-o", str(out), "--video", str(video)])
+    assert result.exit_code == 0, result.output
+    tracks = read_mot(out, "tracks")
+    assert set(tracks.ids.tolist()) == {1} and len(tracks) == 12
+    import json
+
+    meta = json.loads((tmp_path / "tracks.txt.json").read_text())
+    assert meta["settings"]["appearance"] and meta["settings"]["cmc"]
+    assert meta["fps"] == pytest.approx(10.0)
+    missing = runner.invoke(
+        app, ["track", str(det), "-o", str(tmp_path / "t2.txt"), "--video", "nope.mp4"]
+    )
+    assert missing.exit_code == 2

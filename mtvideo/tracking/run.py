@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import logging
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
+from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
@@ -76,6 +79,9 @@ def track_detections(
     out: list[TrackRow] = []
     for frame in range(1, (num_frames or dets.num_frames) + 1):
         image = next(frames, None) if frames is not None else None
+        if frames is not None and image is None:
+            log.warning("the video ends at frame %d: no appearance or CMC after it", frame - 1)
+            frames = None
         rows = slices.get(frame, empty)
         tracks = tracker.update(boxes_xyxy[rows], dets.scores[rows], image)
         out.extend(
@@ -106,6 +112,8 @@ def track_file(
     dets = read_mot(dets_path, "detections")
     frames = None
     if video is not None:
+        if not Path(video).is_file():
+            raise InputError("video not found", video)
         frames, video_fps = _video_frames(Path(video))
         if fps is None and video_fps > 0:
             fps = video_fps
@@ -116,10 +124,38 @@ def track_file(
         for r in rows:
             write_mot_line(fh, r.frame, r.track_id, r.box)
     log.info("tracked %d frames in %.2f s", dets.num_frames, seconds)
-    return TrackSummary(
+    summary = TrackSummary(
         frames=dets.num_frames,
         detections=len(dets),
         rows=len(rows),
         tracks=len({r.track_id for r in rows}),
         seconds=seconds,
     )
+    provenance = {
+        "detections": str(dets_path),
+        "video": None if video is None else str(video),
+        "fps": fps or DEFAULT_FPS,
+        "settings": dataclasses.asdict(config),
+        "summary": dataclasses.asdict(summary),
+        "versions": _versions(),
+        "written": datetime.now(UTC).isoformat(timespec="seconds"),
+    }
+    with atomic_open(provenance_path(out_path)) as fh:
+        json.dump(provenance, fh, indent=2)
+        fh.write("\n")
+    return summary
+
+
+def provenance_path(out_path: Path) -> Path:
+    """Where :func:`track_file` records how ``out_path`` was made (``<name>.json`` beside it)."""
+    return out_path.with_name(out_path.name + ".json")
+
+
+def _versions() -> dict[str, str]:
+    import cv2
+    import scipy
+
+    from mtvideo import __version__
+
+    return {"mtvideo": __version__, "numpy": np.__version__, "scipy": scipy.__version__,
+            "opencv": cv2.__version__}  # fmt: skip
