@@ -3,12 +3,14 @@
 No pretrained checkpoint can be downloaded here, so a network is built from scratch with
 OpenPifpaf's own factory (the shufflenetv2k16 architecture, COCO keypoint heads), saved in
 OpenPifpaf's checkpoint format and loaded through our loader by path and by name (from a torch
-hub cache in ``tmp_path``). Its weights are random, so the tests check the plumbing (loading,
-preprocessing, decoding, coordinate mapping), not what it finds.
+hub cache in ``tmp_path``) and run on a real frame. Its weights are random, so to check what comes
+out, one test plants the fields of a known person in the network's output and expects OpenPifpaf's
+decoder, through our pre- and post-processing, to return that person at the same frame pixels.
 """
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import socket
@@ -96,14 +98,83 @@ def test_loads_by_path_and_runs_on_a_real_frame(estimator, frame100):
     assert info["long_edge"] == LONG_EDGE and len(info["weights_sha256"]) == 64
 
 
-def test_thresholds_are_restored_after_a_call(scratch_checkpoint, frame100):
+# A standing person drawn on the man in the dark jacket and jeans of frame 100 (x, y pixels).
+PLANTED = np.array(
+    [[392, 186], [394, 184], [390, 184], [397, 185], [387, 185], [401, 196], [383, 196],
+     [405, 212], [379, 212], [407, 226], [377, 226], [398, 226], [386, 226], [400, 242],
+     [385, 242], [401, 256], [384, 256]],
+    dtype=np.float64,
+)  # fmt: skip
+
+
+@contextlib.contextmanager
+def planted_fields(estimator, frame, points):
+    """Make the network output CIF/CAF fields of one person at ``points`` (frame pixels).
+
+    A forward hook replaces the random network's output, so everything after it is the real
+    thing: our preprocessing, OpenPifpaf's C++ CifCaf decoder, the inverse transform.
+    """
+    import PIL.Image
+
+    cif_meta, caf_meta = estimator._model.head_metas[:2]
+    _, _, meta = estimator._preprocess(PIL.Image.fromarray(frame), [], {})
+    cells = (points * meta["scale"] - meta["offset"]) / cif_meta.stride  # field coordinates
+
+    def hook(_module, _inputs, outputs):
+        cif, caf = torch.zeros_like(outputs[0]), torch.zeros_like(outputs[1])
+        height, width = cif.shape[-2:]
+        for j, (x, y) in enumerate(cells):
+            for dy in (-1, 0, 1):
+                for dx in (-1, 0, 1):
+                    cy, cx = round(y) + dy, round(x) + dx
+                    if 0 <= cy < height and 0 <= cx < width:
+                        cif[:, j, :, cy, cx] = torch.tensor([0.0, 0.9, x, y, 1.0])
+        for c, (a, b) in enumerate(caf_meta.skeleton):
+            (x1, y1), (x2, y2) = cells[a - 1], cells[b - 1]
+            for t in np.linspace(0.0, 1.0, 5):
+                cy, cx = round(y1 + (y2 - y1) * t), round(x1 + (x2 - x1) * t)
+                caf[:, c, :, cy, cx] = torch.tensor([0.0, 0.9, x1, y1, x2, y2, 1.0, 1.0])
+        return (cif, caf, *outputs[2:])
+
+    handle = estimator._model.register_forward_hook(hook)
+    try:
+        yield
+    finally:
+        handle.remove()
+
+
+def test_decodes_a_planted_person_at_its_frame_pixels(estimator, frame100):
+    with planted_fields(estimator, frame100, PLANTED):
+        people = estimator(frame100)
+    assert len(people) == 1
+    person = people[0]
+    found = person.keypoints[:, 2] > 0
+    assert found.sum() >= 15
+    np.testing.assert_allclose(person.keypoints[found, :2], PLANTED[found], atol=1.0)
+    x1, y1, x2, y2 = person.bbox
+    assert x1 <= PLANTED[:, 0].min() and x2 >= PLANTED[:, 0].max()
+    assert y1 <= PLANTED[:, 1].min() and y2 >= PLANTED[:, 1].max()
+    assert 0.0 < person.score < 1.0
+
+
+def test_thresholds_act_on_the_decoder(scratch_checkpoint, estimator, frame100):
     cpp = torch.classes.openpifpaf_decoder.CifCaf
     before = cpp.get_keypoint_threshold()
-    strict = opb.OpenPifpafEstimator(
-        scratch_checkpoint, device="cpu", long_edge=129, keypoint_threshold=0.5
+    with planted_fields(estimator, frame100, PLANTED):
+        (person,) = estimator(frame100)
+    strict_kp = opb.OpenPifpafEstimator(
+        scratch_checkpoint, device="cpu", long_edge=LONG_EDGE, keypoint_threshold=0.33
     )
-    strict(frame100)
-    assert cpp.get_keypoint_threshold() == before
+    with planted_fields(strict_kp, frame100, PLANTED):
+        (strict_person,) = strict_kp(frame100)
+    assert (strict_person.keypoints[:, 2] > 0).sum() < (person.keypoints[:, 2] > 0).sum()
+    assert np.all(strict_person.keypoints[strict_person.keypoints[:, 2] > 0, 2] >= 0.33)
+    strict_instance = opb.OpenPifpafEstimator(
+        scratch_checkpoint, device="cpu", long_edge=LONG_EDGE, instance_threshold=0.95
+    )
+    with planted_fields(strict_instance, frame100, PLANTED):
+        assert strict_instance(frame100) == []
+    assert cpp.get_keypoint_threshold() == before  # OpenPifpaf's global state is restored
 
 
 def test_decoded_poses_map_back_to_frame_pixels(estimator, frame100):
