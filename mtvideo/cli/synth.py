@@ -19,7 +19,7 @@ def synth(
     n: Annotated[int, typer.Option("--n", min=1, help="Number of sequences (all splits).")],
     seed: Annotated[int, typer.Option("--seed", help="Random seed.")] = 0,
     workers: Annotated[
-        int, typer.Option("--workers", min=1, help="Processes (default: CPU count, at most 4).")
+        int, typer.Option("--workers", min=0, help="Processes; 0 = CPU count, at most 4.")
     ] = 0,
     eth_ucy: Annotated[
         Path, typer.Option("--eth-ucy", help="Folder of the ETH/UCY *.txt trajectory files.")
