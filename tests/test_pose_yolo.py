@@ -179,4 +179,5 @@ def test_runs_with_no_network(example_clip, tmp_path):
     people, attempts = (int(v) for v in proc.stdout.split())
     assert attempts == 0, "Ultralytics tried to reach the network"
     assert people >= 0
-    assert "Ultralytics" not in proc.stdout
+    # quiet: not even the first-run settings notice
+    assert "Ultralytics" not in proc.stdout and "Ultralytics" not in proc.stderr
