@@ -150,6 +150,7 @@ class OpenPifpafEstimator(PoseEstimator):
             )
         path = fetch_openpifpaf_checkpoint(self.source)
         self.device = resolve_device(device)
+        self._sha256: str | None = None
         self.long_edge = long_edge
         self.keypoint_threshold = float(keypoint_threshold)
         self.instance_threshold = float(instance_threshold)
@@ -215,13 +216,18 @@ class OpenPifpafEstimator(PoseEstimator):
         x, y, w, h = (float(v) for v in ann.bbox())
         return Person(keypoints=keypoints, bbox=(x, y, x + w, y + h), score=float(ann.score))
 
+    def _weights_sha256(self) -> str:
+        if self._sha256 is None:
+            self._sha256 = sha256_file(self.checkpoint_path)
+        return self._sha256
+
     def describe(self) -> dict[str, Any]:
         return {
             "backend": self.name,
             "version": str(self._openpifpaf.__version__),
             "checkpoint": self.source.name,
             "weights": str(self.checkpoint_path),
-            "weights_sha256": sha256_file(self.checkpoint_path),
+            "weights_sha256": self._weights_sha256(),
             "device": str(self.device),
             "long_edge": self.long_edge,
             "keypoint_threshold": self.keypoint_threshold,

@@ -67,7 +67,7 @@ def openpifpaf_unavailable(checkpoint: str | Path | None) -> str | None:
         from mtvideo.compat import import_openpifpaf
 
         import_openpifpaf()
-    except (ImportError, OSError) as exc:
+    except (ImportError, OSError, AttributeError, RuntimeError) as exc:
         return f"openpifpaf does not import ({type(exc).__name__}: {exc})"
     from mtvideo.pose.weights import fetch_openpifpaf_checkpoint, resolve_openpifpaf_checkpoint
 

@@ -70,6 +70,7 @@ class YoloPoseEstimator(PoseEstimator):
             raise InputError(f"the YOLO IoU threshold must lie in (0, 1], got {iou}")
         self.weights = resolve_yolo_weights(weights)
         self.device = resolve_device(device)
+        self._sha256: str | None = None
         self.imgsz = int(imgsz)
         self.conf = float(conf)
         self.iou = float(iou)
@@ -131,12 +132,17 @@ class YoloPoseEstimator(PoseEstimator):
             for kps, box, score in zip(keypoints, boxes, scores, strict=True)
         ]
 
+    def _weights_sha256(self) -> str:
+        if self._sha256 is None:
+            self._sha256 = sha256_file(self.weights)
+        return self._sha256
+
     def describe(self) -> dict[str, Any]:
         return {
             "backend": self.name,
             "version": str(self._ultralytics.__version__),
             "weights": str(self.weights),
-            "weights_sha256": sha256_file(self.weights),
+            "weights_sha256": self._weights_sha256(),
             "device": str(self.device),
             "imgsz": self.imgsz,
             "conf": self.conf,
