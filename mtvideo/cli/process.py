@@ -136,10 +136,8 @@ def process(
 
 
 def _process_one(path: Path, settings: ProcessSettings) -> None:
-    from mtvideo.pipeline import Models, process_video
+    from mtvideo.pipeline import process_video
 
-    with console.status("loading models", spinner="dots"):
-        models = Models.load(settings)
     results = []
     columns = (
         TextColumn("[bold]{task.description}"),
@@ -158,7 +156,7 @@ def _process_one(path: Path, settings: ProcessSettings) -> None:
             rate = f"{done / elapsed:.1f}" if elapsed > 0 else "–"
             bar.update(task, completed=done, total=total, fps=rate)
 
-        results.append(process_video(path, settings, models, on_progress))
+        results.append(process_video(path, settings, None, on_progress))
     console.print(_summary_table(results))
 
 

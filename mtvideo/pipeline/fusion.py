@@ -33,6 +33,20 @@ def ground_distance(
 
     Returns (N,) distances and (N,) sigmas; NaN where the ankles are not usable.
     """
+    n = len(keypoints)
+    return ground_distance_arrays(
+        np.broadcast_to(camera.K, (n, 3, 3)),
+        np.broadcast_to(camera.R_world_from_cam, (n, 3, 3)),
+        np.broadcast_to(camera.center_world, (n, 3)),
+        keypoints,
+        body_height_m,
+    )
+
+
+def ground_distance_arrays(
+    K: np.ndarray, R: np.ndarray, C: np.ndarray, keypoints: np.ndarray, body_height_m: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`ground_distance` with a camera per row: K (N, 3, 3), R (N, 3, 3), C (N, 3)."""
     kps = np.asarray(keypoints, dtype=np.float64)
     n = len(kps)
     dist = np.full(n, np.nan)
@@ -40,30 +54,31 @@ def ground_distance(
     if n == 0:
         return dist, sigma
     conf = kps[:, ANKLES, 2]
-    usable = (conf >= MIN_ANKLE_CONF).any(axis=1)
     w = np.where(conf >= MIN_ANKLE_CONF, conf, 0.0)
-    wsum = np.maximum(w.sum(axis=1, keepdims=True), 1e-9)
-    foot_uv = (kps[:, ANKLES, :2] * w[..., None]).sum(axis=1) / wsum
-    # the camera model undistorts; keypoints here are already undistorted
-    rays = (np.c_[foot_uv, np.ones(n)] @ np.linalg.inv(camera.K).T) @ camera.R_world_from_cam.T
+    usable = w.sum(axis=1) > 0
+    foot_uv = (kps[:, ANKLES, :2] * w[..., None]).sum(axis=1) / np.maximum(w.sum(1), 1e-9)[:, None]
+    pix = np.concatenate([foot_uv, np.ones((n, 1))], axis=1)
+    rays = np.einsum("nij,nj->ni", np.linalg.inv(K), pix)
+    rays = np.einsum("nij,nj->ni", R, rays)
     rays /= np.linalg.norm(rays, axis=1, keepdims=True)
-    down = rays[:, 2] < -1e-4
-    ok = usable & down
+    height_cam = C[:, 2]
+    ok = usable & (rays[:, 2] < -1e-4) & (height_cam > 0)
     if not ok.any():
         return dist, sigma
-    H = camera.center_world[2]
+    H = height_cam[ok]
     t = -H / rays[ok, 2]
-    ground = camera.center_world[:2] + t[:, None] * rays[ok, :2]
+    ground = C[ok, :2] + t[:, None] * rays[ok, :2]
     centre = np.c_[ground, 0.5 * np.asarray(body_height_m, dtype=np.float64)[ok]]
-    dist[ok] = np.linalg.norm(centre - camera.center_world, axis=1)
+    dist[ok] = np.linalg.norm(centre - C[ok], axis=1)
     visible = kps[ok][:, :, 2] > 0
     ys = np.where(visible, kps[ok][:, :, 1], np.nan)
-    height_px = np.nanmax(ys, axis=1) - np.nanmin(ys, axis=1)
+    with np.errstate(all="ignore"):
+        height_px = np.nanmax(ys, axis=1) - np.nanmin(ys, axis=1)
     err_px = np.maximum(ANKLE_ERR_FRAC * np.nan_to_num(height_px), ANKLE_ERR_MIN_PX)
-    d_ground = np.linalg.norm(ground - camera.center_world[:2], axis=1)
-    f = 0.5 * (camera.K[0, 0] + camera.K[1, 1])
-    # d(ground distance)/d(pixel) = (d² + H²) / (f H) for a ray hitting the ground
-    sigma[ok] = err_px * (d_ground**2 + H**2) / (f * max(H, 1e-3))
+    d_ground = np.linalg.norm(ground - C[ok, :2], axis=1)
+    f = 0.5 * (K[ok, 0, 0] + K[ok, 1, 1])
+    # d(ground distance)/d(pixel) = (d² + H²) / (f H) for a ray that meets the ground
+    sigma[ok] = err_px * (d_ground**2 + H**2) / (f * H)
     return dist, sigma
 
 
