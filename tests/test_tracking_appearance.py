@@ -137,3 +137,14 @@ def test_reid_bad_paths(tmp_path):
     bad.write_bytes(b"not a model")
     with pytest.raises(InputError, match="TorchScript"):
         TorchScriptReID(bad)
+
+
+def test_descriptor_layout_is_the_same_with_and_without_keypoints():
+    img, boxes, kps = frame_with([(80, 200, RED, BLACK)])
+    with_kps = ColourDescriptor()(img, boxes, kps)
+    without = ColourDescriptor()(img, boxes, None)
+    assert with_kps.shape == without.shape
+    assert (with_kps @ without.T)[0, 0] > 0.3  # the torso slots compare like with like
+    tracker = DeepOCSort(TrackerConfig(cmc=False))
+    for k in range(6):  # keypoints in some frames only: no shape clash
+        tracker.update(boxes + k, np.array([0.9]), img, kps if k % 2 else None)

@@ -37,8 +37,10 @@ REGIONS: dict[str, tuple[tuple[int, ...], ...]] = {
     "thighs": ((_LH, _LK), (_RH, _RK)),
     "shins": ((_LK, _LA), (_RK, _RA)),
 }
-#: without keypoints: bands of the box (fractions of its height), central 60 % of its width
-BOX_BANDS = {"torso": (0.18, 0.5), "legs": (0.5, 0.95)}
+#: without keypoints: bands of the box (fractions of its height, central 60 % of its width),
+#: stored in the slots of the regions they stand in for, so every descriptor has one layout
+BOX_BANDS = {"torso": (0.18, 0.5), "thighs": (0.5, 0.95)}
+DIM = (H_BINS * S_BINS + V_BINS) * len(REGIONS)
 
 
 class AppearanceModel(Protocol):
@@ -86,17 +88,14 @@ class ColourDescriptor:
         for i, box in enumerate(boxes):
             kps = None if keypoints is None else np.asarray(keypoints[i], dtype=np.float64)
             rows.append(self._one(frame, box, kps))
-        n_regions = len(REGIONS) if keypoints is not None else len(BOX_BANDS)
-        dim = (H_BINS * S_BINS + V_BINS) * n_regions
-        return np.stack(rows) if rows else np.zeros((0, dim))
+        return np.stack(rows) if rows else np.zeros((0, DIM))
 
     def _one(self, frame: np.ndarray, box: np.ndarray, kps: np.ndarray | None) -> np.ndarray:
         fh, fw = frame.shape[:2]
         x1, y1 = int(np.clip(np.floor(box[0]), 0, fw)), int(np.clip(np.floor(box[1]), 0, fh))
         x2, y2 = int(np.clip(np.ceil(box[2]), 0, fw)), int(np.clip(np.ceil(box[3]), 0, fh))
-        n = len(REGIONS) if kps is not None else len(BOX_BANDS)
         if x2 - x1 < 2 or y2 - y1 < 2:
-            return _combine([(None, 0.0)] * n)
+            return _combine([(None, 0.0)] * len(REGIONS))
         crop = np.ascontiguousarray(frame[y1:y2, x1:x2])
         hsv = cv2.cvtColor(crop, cv2.COLOR_RGB2HSV)
         ch, cw = hsv.shape[:2]
@@ -104,7 +103,11 @@ class ColourDescriptor:
         if kps is None:
             bw = box[2] - box[0]
             bh = box[3] - box[1]
-            for lo, hi in BOX_BANDS.values():
+            for name in REGIONS:
+                if name not in BOX_BANDS:
+                    parts.append((None, 0.0))
+                    continue
+                lo, hi = BOX_BANDS[name]
                 mask = np.zeros((ch, cw), np.uint8)
                 r1, r2 = round(box[1] + lo * bh) - y1, round(box[1] + hi * bh) - y1
                 c1, c2 = round(box[0] + 0.2 * bw) - x1, round(box[0] + 0.8 * bw) - x1
