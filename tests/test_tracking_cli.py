@@ -129,3 +129,33 @@ def test_track_with_video(tmp_path):
         app, ["track", str(det), "-o", str(tmp_path / "t2.txt"), "--video", "nope.mp4"]
     )
     assert missing.exit_code == 2
+
+
+def test_ground_truth_sorted_by_id_and_empty_tracks(tmp_path):
+    from mtvideo.tracking.metrics import evaluate_files
+
+    gt = tmp_path / "gt.txt"
+    gt.write_text("1,1,0,0,10,30,1,-1,-1\n2,1,2,0,10,30,1,-1,-1\n1,2,50,0,10,30,1,-1,-1\n")
+    assert read_mot(gt, "ground-truth", ordered=False).frames.tolist() == [1, 1, 2]
+    with pytest.raises(InputError, match="frame 1 after frame 2"):
+        read_mot(gt)
+    tracks = tmp_path / "tracks.txt"
+    tracks.write_text("")
+    scores = evaluate_files(tracks, gt)
+    assert scores.mota == 0.0 and scores.id_switches == 0
+    tracks.write_text("1,7,0,0,10,30,1,-1,-1,-1\n2,7,2,0,10,30,1,-1,-1,-1\n1,8,50,0,10,30,1\n")
+    perfect = evaluate_files(tracks, gt)
+    assert perfect.mota == pytest.approx(100.0) and perfect.idf1 == pytest.approx(100.0)
+
+
+def test_tracks_container_filters():
+    import numpy as np
+
+    from mtvideo.tracking import Tracks
+
+    t = Tracks(np.array([1, 2, 3]), np.arange(12.0).reshape(3, 4), np.ones(3), np.array([2, 0, 1]))
+    sub = t[t.ids > 1]
+    assert isinstance(sub, Tracks) and sub.ids.tolist() == [2, 3] and sub.boxes.shape == (2, 4)
+    assert len(Tracks.empty()) == 0
+    with pytest.raises(ValueError, match="must agree"):
+        Tracks(np.array([1, 2]), np.zeros((3, 4)), np.ones(2), np.zeros(2))

@@ -110,6 +110,6 @@ def evaluate(gt: MotRows, tracks: MotRows, tracks_path: str | Path = "") -> Trac
 
 def evaluate_files(tracks_path: str | Path, gt_path: str | Path) -> TrackingScores:
     """:func:`evaluate` on two MOTChallenge files."""
-    gt = read_mot(gt_path, "ground-truth")
-    tracks = read_mot(tracks_path, "tracks")
+    gt = read_mot(gt_path, "ground-truth", ordered=False)
+    tracks = read_mot(tracks_path, "tracks", ordered=False, allow_empty=True)
     return evaluate(gt, tracks, tracks_path)

@@ -50,9 +50,13 @@ class MotRows:
         return out
 
 
-def read_mot(path: str | Path, what: str = "detections") -> MotRows:
+def read_mot(
+    path: str | Path, what: str = "detections", ordered: bool = True, allow_empty: bool = False
+) -> MotRows:
     """Read a MOTChallenge file; one-line :class:`InputError` naming the file (and line) on any
-    problem: a missing or empty file, a malformed line, frames < 1 or out of order."""
+    problem: a missing or empty file, a malformed line, a frame < 1, or (with ``ordered``, as
+    for detections to track) frames out of order. Without ``ordered`` (ground truth is often
+    sorted by id) the rows are sorted by frame, stably."""
     path = Path(path)
     if not path.is_file():
         raise InputError(f"{what} file not found", path)
@@ -85,7 +89,7 @@ def read_mot(path: str | Path, what: str = "detections") -> MotRows:
             raise InputError(f"line {number}: frame must be an integer ≥ 1, got {fields[0]}", path)
         if values[4] < 0 or values[5] < 0:
             raise InputError(f"line {number}: negative box width or height", path)
-        if frame < last_frame:
+        if ordered and frame < last_frame:
             raise InputError(
                 f"line {number}: frame {int(frame)} after frame {last_frame}; "
                 "frames must be in increasing order (sort the file by its first column)",
@@ -96,13 +100,14 @@ def read_mot(path: str | Path, what: str = "detections") -> MotRows:
         ids.append(int(values[1]))
         boxes.append(values[2:6])
         scores.append(values[6])
-    if not frames:
+    if not frames and not allow_empty:
         raise InputError(f"{what} file is empty", path)
+    order = np.argsort(np.asarray(frames, np.int64), kind="stable")
     return MotRows(
-        np.asarray(frames, np.int64),
-        np.asarray(ids, np.int64),
-        np.asarray(boxes, np.float64).reshape(-1, 4),
-        np.asarray(scores, np.float64),
+        np.asarray(frames, np.int64)[order],
+        np.asarray(ids, np.int64)[order],
+        np.asarray(boxes, np.float64).reshape(-1, 4)[order],
+        np.asarray(scores, np.float64)[order],
     )
 
 
