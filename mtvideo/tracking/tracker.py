@@ -114,7 +114,8 @@ class DeepOCSort:
             det_embs = self._appearance(frame_rgb, det_boxes, det_kps)
 
         if self._cmc is not None and frame_rgb is not None:
-            self.last_affine = self._cmc.estimate(frame_rgb, det_boxes)
+            # mask every detection, low-score ones too: people move on their own
+            self.last_affine = self._cmc.estimate(frame_rgb, boxes)
             if not np.allclose(self.last_affine, np.eye(2, 3)):
                 for trk in self.tracks:
                     trk.warp(self.last_affine)
