@@ -169,7 +169,7 @@ def test_boxes_from_keypoints_rule():
     kps[:, 0] = np.linspace(100, 120, 17)
     kps[:, 1] = np.linspace(50, 150, 17)  # 100 px from eyes to ankles
     box = boxes_from_keypoints(kps[None])[0]
-    np.testing.assert_allclose(box, [100 - 10, 50 - 10, 120 + 10, 150 + 5])
+    np.testing.assert_allclose(box, [100 - 6, 50 - 11, 120 + 6, 150 + 12])
     hidden = np.zeros((1, 17, 3))
     np.testing.assert_allclose(
         boxes_from_keypoints(hidden, fallback=np.array([[1, 2, 3, 4.0]])), [[1, 2, 3, 4]]

@@ -3,13 +3,14 @@
 The box-from-keypoints rule. Keypoints lie inside the body: the highest are the eyes and ears,
 below the top of the head, the lowest are the ankles, above the soles, and the widest are the
 shoulders, hips or wrists, inside the clothes' outline. A keypoint box is therefore tighter than
-a person detector's box, and IoU against tracks built from person boxes (or against the
-Kalman prediction of a padded box) would be biased low. We pad the tight box around the
-keypoints with confidence above ``min_conf`` by fractions of its larger side ``L``:
-``PAD_TOP·L`` above (head top), ``PAD_BOTTOM·L`` below (feet), ``PAD_SIDE·L`` left and right
-(arms and clothes). For a standing person (``L`` = eye-to-ankle height ≈ 0.9 of the stature)
-this gives a box about 1.15 ``L`` tall, close to a person box. A person with fewer than two
-usable keypoints keeps the pose stage's own box. The detection score is the pose score.
+a person detector's box, and IoU against tracks built from person boxes would be biased low. We
+pad the tight box around the keypoints with confidence above ``min_conf`` by fractions of its
+larger side ``L``: ``PAD_TOP·L`` above (head top), ``PAD_BOTTOM·L`` below (feet),
+``PAD_SIDE·L`` left and right (arms, clothes). The fractions are the medians measured on the
+example clip between YOLO11n-pose's own person boxes and its keypoints (606 people with at
+least 12 keypoints above 0.5): 0.11, 0.12 and 0.06. The padded boxes then have a median IoU of
+0.90 with the person boxes (0.60 unpadded). A person with fewer than two usable keypoints keeps
+the pose stage's own box. The detection score is the pose score.
 """
 
 from __future__ import annotations
@@ -20,9 +21,9 @@ import numpy as np
 
 from mtvideo.pose.types import Person, stack_people
 
-PAD_TOP = 0.10
-PAD_BOTTOM = 0.05
-PAD_SIDE = 0.10
+PAD_TOP = 0.11
+PAD_BOTTOM = 0.12
+PAD_SIDE = 0.06
 
 
 def boxes_from_keypoints(
