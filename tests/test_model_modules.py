@@ -158,3 +158,21 @@ def test_load_model_without_shipped_weights_is_a_clear_error(monkeypatch):
     monkeypatch.setattr(ck, "default_weights_path", lambda: None)
     with pytest.raises(ResourceError, match=r"mtvideo train"):
         load_model(None)
+
+
+@pytest.mark.parametrize("localizer", ["transformer", "monoloco"])
+def test_bf16_inference_is_close_to_fp32(localizer):
+    torch.manual_seed(0)
+    cfg = SMALL_LOC if localizer == "transformer" else None
+    mt = build_model(localizer, localizer_config=cfg, predictor_config=SMALL_PRED).eval()
+    data = make_toy_dataset(4, seed=5)
+    ref = mt.localize(data.keypoints[:, :4], data.K)
+    obs = np.float32([[[500.0, 300.0], [500.5, 300.2], [501.0, 300.4], [501.5, 300.6]]])
+    ref_pred = mt.predict(obs)
+    mt.set_precision("bf16")
+    assert mt.precision == "bf16"
+    out = mt.localize(data.keypoints[:, :4], data.K)
+    assert out.xyz_cam.dtype == np.float32
+    np.testing.assert_allclose(out.xyz_cam, ref.xyz_cam, atol=0.05, rtol=0.05)
+    # world coordinates far from the origin keep their precision (anchoring is float32)
+    np.testing.assert_allclose(mt.predict(obs), ref_pred, atol=0.05)

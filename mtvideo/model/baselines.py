@@ -66,13 +66,15 @@ class MonoLocoMLP(nn.Module):
         if valid is None:
             valid = torch.ones(B, T, dtype=torch.bool, device=x.device)
         out = x.new_zeros(B, T, N_OUT)
-        rows = x[valid]
+        rows = x[valid].to(self.inp[0].weight.dtype)
         if rows.shape[0] == 1 and self.training:  # BatchNorm needs two rows to train
-            rows = rows.expand(2, -1)
-            out[valid] = self.out(self.blocks(self.inp(rows)))[:1]
+            out[valid] = self._rows(rows.expand(2, -1))[:1]
         elif rows.shape[0]:
-            out[valid] = self.out(self.blocks(self.inp(rows)))
+            out[valid] = self._rows(rows)
         return out
+
+    def _rows(self, rows: torch.Tensor) -> torch.Tensor:
+        return self.out(self.blocks(self.inp(rows)).to(self.out.weight.dtype)).float()
 
 
 @dataclass(frozen=True)

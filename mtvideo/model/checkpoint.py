@@ -144,8 +144,11 @@ def default_weights_path() -> Path | None:
     return Path(str(p)) if p.is_file() else None
 
 
-def load_model(path: str | Path | None = None, device: str = "cpu"):
-    """The model for inference: a checkpoint path, or None for the shipped default weights."""
+def load_model(path: str | Path | None = None, device: str = "cpu", precision: str = "fp32"):
+    """The model for inference: a checkpoint path, or None for the shipped default weights.
+
+    ``precision="bf16"`` trades a little accuracy for speed (see
+    :meth:`~mtvideo.model.mt.MonoTransmotion.set_precision`)."""
     if path is None:
         found = default_weights_path()
         if found is None:
@@ -154,7 +157,7 @@ def load_model(path: str | Path | None = None, device: str = "cpu"):
                 "installed yet); train one with `mtvideo train` and pass the checkpoint's path"
             )
         path = found
-    return load_checkpoint(path, device)[0]
+    return load_checkpoint(path, device)[0].set_precision(precision)
 
 
 # -- the released state_dicts ---------------------------------------------------------------

@@ -124,12 +124,13 @@ class Localizer(nn.Module):
             )
         if valid is None:
             valid = torch.ones(B, T, dtype=torch.bool, device=x.device)
-        h = self.embed(x) + self.time_embedding(T)
+        h = self.embed(x.to(self.embed.weight.dtype)) + self.time_embedding(T)
         h = self.dropout(h)
         blocked = attention_blocked(valid, self.config.causal)
         mask = blocked.repeat_interleave(self.config.n_heads, dim=0)
         out = self.encoder(h, mask=mask) + h
-        return self.head(out)
+        last = self.head[-1]  # kept in float32 under bf16 inference: metres need the mantissa
+        return last(self.head[:-1](out).to(last.weight.dtype))
 
 
 @dataclass

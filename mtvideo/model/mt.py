@@ -95,6 +95,28 @@ class MonoTransmotion(nn.Module):
         p = next(self.parameters(), None)
         return p.device if p is not None else torch.device("cpu")
 
+    @property
+    def precision(self) -> str:
+        p = next(self.localizer.parameters(), None)
+        return "bf16" if p is not None and p.dtype == torch.bfloat16 else "fp32"
+
+    def set_precision(self, precision: str) -> MonoTransmotion:
+        """``"fp32"`` (exact, for training) or ``"bf16"`` (inference only: about 2-3x faster on
+        CPUs with AMX/AVX-512 bf16). In bf16 the last layer of each module and all coordinate
+        arithmetic (anchoring at the last observed position, camera->world) stay float32."""
+        if precision not in ("fp32", "bf16"):
+            raise ValueError(f"precision must be 'fp32' or 'bf16', got {precision!r}")
+        dtype = torch.bfloat16 if precision == "bf16" else torch.float32
+        self.to(dtype)
+        for last in (getattr(self.localizer, "head", None), getattr(self.predictor, "out", None)):
+            if isinstance(last, nn.Sequential):
+                last[-1].float()
+            elif isinstance(last, nn.Module):
+                last.float()
+        if isinstance(self.localizer, MonoLocoMLP):
+            self.localizer.out.float()
+        return self
+
     # -- differentiable pieces (training) --------------------------------------------------
 
     def inputs(self, keypoints_px: torch.Tensor, K: torch.Tensor) -> torch.Tensor:
@@ -110,7 +132,7 @@ class MonoTransmotion(nn.Module):
     def predict_relative(self, obs_world_xy: torch.Tensor) -> torch.Tensor:
         """(B, obs, 2) world -> (B, pred, 2) world; relative to the last observed step inside."""
         anchor = obs_world_xy[:, -1:]
-        return self.predictor(obs_world_xy - anchor) + anchor
+        return self.predictor(obs_world_xy - anchor).to(anchor.dtype) + anchor
 
     def localize_raw(self, x: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
         """Causal raw outputs for sequences of any length (sliding window past ``seq_len``)."""

@@ -62,7 +62,7 @@ class Predictor(nn.Module):
         if n_obs != c.obs_len:
             raise ValueError(f"predictor expects {c.obs_len} observed steps, got {n_obs}")
         tokens = torch.cat([obs_rel, obs_rel[:, -1:].expand(B, c.pred_len, 2)], dim=1)
-        h = self.embed(tokens)
+        h = self.embed(tokens.to(self.embed.weight.dtype))
         T = c.obs_len + c.pred_len
         pos = torch.zeros(T, c.d_model, dtype=h.dtype, device=h.device)
         pos[:, 0::2] = self.time_embedding(T)
@@ -70,4 +70,4 @@ class Predictor(nn.Module):
         h = self.dropout(h + pos)
         h = self.local_encoder(h) + h
         h = self.global_encoder(h) + h
-        return self.out(h[:, c.obs_len :])
+        return self.out(h[:, c.obs_len :].to(self.out.weight.dtype))
