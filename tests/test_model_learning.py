@@ -40,3 +40,26 @@ def test_localizer_learns_well_below_a_trivial_baseline():
     assert after.loc_ade < 0.4 * trivial
     assert after.dist_err < 0.4 * trivial
     assert result.epochs[result.best_epoch].improved
+
+
+def test_stage_t_freezes_and_stage_lt_moves_the_localizer():
+    torch.set_num_threads(2)
+    small = LocalizerConfig(d_model=32, n_layers=1, dim_feedforward=64, head_hidden=64)
+    pred_cfg = {"d_model": 16, "n_heads": 2, "n_local_layers": 1, "n_global_layers": 1,
+                "dim_feedforward": 32}  # fmt: skip
+    model = build_model(localizer_config=small, predictor_config=pred_cfg)
+    train_data, val_data = make_toy_dataset(64, seed=4), make_toy_dataset(16, seed=5)
+
+    def loc_state():
+        return {k: v.clone() for k, v in model.localizer.state_dict().items()}
+
+    before = loc_state()
+    train(model, "predictor", train_data, val_data, TrainSettings(epochs=1, batch_size=16))
+    assert all(torch.equal(before[k], v) for k, v in model.localizer.state_dict().items())
+    settings = TrainSettings(epochs=2, batch_size=16, lr=1e-4, lr_localizer=1e-3)
+    result = train(model, "joint", train_data, val_data, settings)
+    if result.best_epoch >= 0:
+        moved = [
+            k for k, v in model.localizer.state_dict().items() if not torch.equal(before[k], v)
+        ]
+        assert "embed.weight" in moved
