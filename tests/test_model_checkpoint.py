@@ -14,7 +14,7 @@ from mtvideo.model.checkpoint import official_localizer, official_predictor
 from mtvideo.model.localizer import LocalizerConfig
 from mtvideo.model.predictor import PredictorConfig
 
-torch.set_num_threads(2)
+torch.set_num_threads(1)
 
 
 def _encoder(d, heads, layers, ff):  # the released layers: sequence first, post-LN, ReLU

@@ -27,9 +27,9 @@ def dataset(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def trained(dataset, tmp_path_factory):
-    torch.set_num_threads(2)
+    torch.set_num_threads(1)
     out = tmp_path_factory.mktemp("ckpt")
-    common = ["--data", str(dataset), "--epochs", "1", "--threads", "2"]
+    common = ["--data", str(dataset), "--epochs", "1", "--threads", "1"]
     steps = [
         ["train", "localizer", *common, "--out", str(out / "l.pt"), "--batch-size", "16"],
         ["train", "predictor", *common, "--out", str(out / "t.pt"), "--init", str(out / "l.pt")],

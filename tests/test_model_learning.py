@@ -21,7 +21,7 @@ def _trivial_ade(train_data, val_data) -> float:
 
 
 def test_localizer_learns_well_below_a_trivial_baseline():
-    torch.set_num_threads(2)
+    torch.set_num_threads(1)
     train_data, val_data = make_toy_dataset(1500, seed=1), make_toy_dataset(300, seed=2)
     # the released architecture, narrower so that the run takes seconds
     cfg = LocalizerConfig(d_model=64, n_layers=2, dim_feedforward=256, head_hidden=256)
@@ -43,7 +43,7 @@ def test_localizer_learns_well_below_a_trivial_baseline():
 
 
 def test_stage_t_freezes_and_stage_lt_moves_the_localizer():
-    torch.set_num_threads(2)
+    torch.set_num_threads(1)
     small = LocalizerConfig(d_model=32, n_layers=1, dim_feedforward=64, head_hidden=64)
     pred_cfg = {"d_model": 16, "n_heads": 2, "n_local_layers": 1, "n_global_layers": 1,
                 "dim_feedforward": 32}  # fmt: skip

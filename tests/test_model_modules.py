@@ -15,7 +15,7 @@ from mtvideo.model.losses import localization_loss, trajectory_loss
 from mtvideo.model.predictor import Predictor, PredictorConfig
 from mtvideo.model.toy import make_toy_dataset
 
-torch.set_num_threads(2)
+torch.set_num_threads(1)
 
 SMALL_LOC = LocalizerConfig(d_model=32, n_heads=2, n_layers=2, dim_feedforward=64, head_hidden=64)
 SMALL_PRED = PredictorConfig(d_model=16, n_heads=2, n_local_layers=1, n_global_layers=1,
