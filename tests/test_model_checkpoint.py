@@ -156,3 +156,22 @@ def test_checkpoint_errors_name_the_file(tmp_path):
     (tmp_path / "junk.pt").write_bytes(b"junk")
     with pytest.raises(InputError, match=r"junk.pt: cannot read"):
         load_checkpoint(tmp_path / "junk.pt")
+
+
+def test_evaluate_command_with_released_weights(tmp_path):
+    from typer.testing import CliRunner
+
+    from mtvideo.cli import app
+    from mtvideo.model.data import write_dataset
+    from mtvideo.model.toy import make_toy_dataset
+
+    _, _, lsd, psd = _released_state_dicts()
+    torch.save(lsd, tmp_path / "best_loc_model.pth")
+    torch.save(psd, tmp_path / "best_traj_model.pth")
+    write_dataset(tmp_path / "ds", {"test": make_toy_dataset(8, seed=1)})
+    args = ["evaluate", "--data", str(tmp_path / "ds"), "--threads", "1",
+            "--official-localizer", str(tmp_path / "best_loc_model.pth"),
+            "--official-predictor", str(tmp_path / "best_traj_model.pth")]  # fmt: skip
+    res = CliRunner().invoke(app, args)
+    assert res.exit_code == 0, res.output
+    assert "pred ADE" in res.output
