@@ -9,7 +9,7 @@ setup:
 	@bash scripts/setup.sh
 
 demo: setup
-	$(BIN)/mtvideo info examples/campus_walk.mp4 --fps 7
+	$(BIN)/mtvideo process examples/campus_walk.mp4 --camera examples/campus_walk.camera.json
 
 test: setup
 	$(BIN)/python -m pytest
@@ -20,3 +20,4 @@ lint: setup
 
 bench: setup
 	$(BIN)/python benchmarks/decode.py
+	$(BIN)/python benchmarks/process.py

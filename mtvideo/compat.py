@@ -2,12 +2,14 @@
 
 OpenPifpaf 0.13.11 (its last release) calls ``matplotlib.cm.get_cmap`` at import time, which
 matplotlib 3.9 removed. :func:`import_openpifpaf` restores that one function, with the old
-behaviour, before importing it; nothing else is changed.
+behaviour, before importing it, and silences the PendingDeprecationWarnings its import emits;
+nothing else is changed.
 """
 
 from __future__ import annotations
 
 import importlib
+import warnings
 from types import ModuleType
 
 
@@ -30,4 +32,7 @@ def _restore_get_cmap() -> None:
 def import_openpifpaf() -> ModuleType:
     """Import and return ``openpifpaf`` (raises ImportError/OSError as the import does)."""
     _restore_get_cmap()
-    return importlib.import_module("openpifpaf")
+    with warnings.catch_warnings():
+        # its visualizers call colormap methods that matplotlib plans to deprecate
+        warnings.simplefilter("ignore", PendingDeprecationWarning)
+        return importlib.import_module("openpifpaf")

@@ -108,17 +108,22 @@ def _pose_weights() -> list[Check]:
     else:
         why = "ultralytics not importable" if not have_ultra else f"weights missing at {yolo}"
         checks.append(Check("pose backend yolo", "fail", why))
-    ckpt_dir = paths.torch_checkpoint_dir()
-    found = sorted(ckpt_dir.glob("shufflenetv2k16*")) if ckpt_dir.is_dir() else []
-    if found:
-        checks.append(Check("pose backend openpifpaf", "ok", f"checkpoint {found[0]}", False))
+    try:
+        from mtvideo.pose.weights import resolve_openpifpaf_checkpoint
+
+        source = resolve_openpifpaf_checkpoint(None)
+    except Exception as exc:  # openpifpaf missing or broken: reported by its own check
+        checks.append(Check("pose backend openpifpaf", "warn", f"unavailable ({exc})", False))
+        return checks
+    if source.available:
+        checks.append(Check("pose backend openpifpaf", "ok", f"checkpoint {source.path}", False))
     else:
         checks.append(
             Check(
                 "pose backend openpifpaf",
                 "warn",
-                f"no shufflenetv2k16 checkpoint in {ckpt_dir}: downloaded on first use "
-                "(needs internet); `--pose yolo` works offline",
+                f"{source.name} not cached at {source.path}: downloaded on first use "
+                f"(needs internet, {source.url}); `--pose yolo` works offline",
                 required=False,
             )
         )

@@ -7,6 +7,7 @@ from each track's last 4 steps at 2 Hz) → writers and renderer (:mod:`mtvideo.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import math
@@ -242,7 +243,27 @@ def _pose_source(reader: VideoReader, models: Models, settings: ProcessSettings)
         return by_frame.get(current["index"], [])
 
     lookup.current = current  # type: ignore[attr-defined]
-    return lookup, {"backend": "file", "path": str(settings.poses_file), "frames": len(by_frame)}
+    info = {"backend": "file", "path": str(settings.poses_file), "frames": len(by_frame)}
+    from mtvideo.pose.run import metadata_path
+
+    sidecar = metadata_path(settings.poses_file)
+    if sidecar.is_file():
+        with contextlib.suppress(OSError, ValueError, AttributeError):
+            meta = json.loads(sidecar.read_text(encoding="utf-8"))
+            info["source_backend"] = (meta.get("pose") or {}).get("backend") or meta.get("backend")
+    return lookup, info
+
+
+#: Keypoints below this confidence are treated as missing before localization. The detectors'
+#: confidences are not on one scale: the training data (calibrated on OpenPifpaf) drops keypoints
+#: under 0.15; YOLO11-pose reaches the same missing rates at about 0.5 (docs/synth.md).
+MODEL_KP_THRESHOLD = {"openpifpaf": 0.15, "yolo": 0.5}
+DEFAULT_KP_THRESHOLD = 0.15
+
+
+def model_kp_threshold(pose_info: dict) -> float:
+    backend = pose_info.get("source_backend") or pose_info.get("backend")
+    return MODEL_KP_THRESHOLD.get(str(backend), DEFAULT_KP_THRESHOLD)
 
 
 def process_video(
@@ -277,6 +298,7 @@ def process_video(
     check_output_folder(next(iter(paths.values())).parent)
     models = models or Models.load(settings)
     pose_fn, pose_info = _pose_source(reader, models, settings)
+    kp_threshold = model_kp_threshold(pose_info)
     fps = reader.fps
     tracker = DeepOCSort(
         TrackerConfig(det_thresh=settings.det_thresh, appearance=settings.appearance,
@@ -333,7 +355,7 @@ def process_video(
             if len(tracks):
                 und = kps_px.copy()
                 und[..., :2] = camera.undistort_pixels(kps_px[..., :2])
-                und[kps_px[..., 2] <= 0, :2] = 0.0
+                und[kps_px[..., 2] < kp_threshold] = 0.0
                 for tid, k in zip(tracks.ids, und, strict=True):
                     history.add(int(tid), frame.time_s, k)
                 wins = [history.window(int(tid), frame.time_s) for tid in tracks.ids]
@@ -410,7 +432,7 @@ def process_video(
         "command": sys.argv,
         "input": {**reader.info.as_dict(), "fps_used": fps},
         "settings": settings.as_dict(),
-        "pose": pose_info,
+        "pose": {**pose_info, "model_keypoint_threshold": kp_threshold},
         "model": {"source": models.mt_source, **getattr(models.mt, "metadata", {})},
         "camera": camera.describe(),
         "counts": {

@@ -30,7 +30,9 @@ class ProcessSettings:
         keypoints: add the 51 keypoint columns to the CSV (the Parquet file always has them).
         model: MonoTransmotion checkpoint (None: the shipped one).
         det_thresh: tracker's detection-score threshold for pose detections.
-        appearance, cmc: Deep OC-SORT appearance and camera-motion compensation.
+        appearance, cmc: Deep OC-SORT's keypoint-anchored colour cue (it repairs the identity
+            swaps motion alone makes when people meet and turn, docs/tracking.md) and its
+            camera-motion compensation (for moving cameras; on a static one it finds no motion).
         ground_fusion: fuse the learned distance with the ankles' ground-plane position when the
             camera pose is known (see :mod:`mtvideo.pipeline.fusion`).
     """
@@ -52,8 +54,8 @@ class ProcessSettings:
     keypoints: bool = False
     model: Path | None = None
     det_thresh: float = 0.3
-    appearance: bool = False
-    cmc: bool = False
+    appearance: bool = True
+    cmc: bool = True
     ground_fusion: bool = True
     extra: dict = field(default_factory=dict)
 

@@ -1,0 +1,326 @@
+"""The results table of the shipped model, every row computed here from checkpoints and data.
+
+    python benchmarks/results.py --data runs/train/synth --runs runs/train [--quick]
+
+1. Held-out synthetic test split: localization ADE and prediction ADE/FDE (m) for the rows of the
+   paper's tables 1-4 (MonoLoco-style single frame, MT without L_dir, MT; training orders L→T,
+   L→LT, L→T→LT; constant-velocity and Kalman predictors fed by each localizer), overall and by
+   distance bin; and the camera-aware ground fusion on and off.
+2. ETH/UCY from true positions, leave one scene out (obs 4 / pred 6 at 2 Hz): a predictor
+   trained on the other scenes vs constant velocity vs Kalman; and the shipped predictor on the
+   scenes it never saw.
+3. Distance error on the real OpenPifpaf keypoints of KITTI (``train.json``, never used for
+   training): the shipped localizer vs the pinhole height prior r = f·1.7 m / keypoint height.
+
+Writes ``docs/results.md`` and ``docs/results.json`` and replaces the table between the results
+markers of ``README.md`` and ``docs/model_card.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+REPO = Path(__file__).resolve().parents[1]
+SHARED = REPO.parent / "shared" / "data"
+START, END = "<!-- results:start -->", "<!-- results:end -->"
+
+
+def _load(path: Path):
+    from mtvideo.model import load_model
+
+    return load_model(path)
+
+
+def _combine(localizer_model, predictor_module):
+    from mtvideo.model import MonoTransmotion
+
+    return MonoTransmotion(localizer_model.localizer, predictor_module).eval()
+
+
+def _rule_predictor(kind: str):
+    from mtvideo.model.checkpoint import make_module
+
+    return make_module("predictor", kind, None)
+
+
+def synthetic_rows(data_dir: Path, runs: Path, shipped: Path) -> tuple[list[dict], dict]:
+    from mtvideo.model.batches import prepare
+    from mtvideo.model.data import read_dataset
+    from mtvideo.model.evaluate import evaluate
+
+    test = read_dataset(data_dir, "test")
+    prepared: dict[bool, object] = {}
+
+    def ev(model) -> dict:
+        zm = model.localizer.config.zero_missing
+        if zm not in prepared:
+            prepared[zm] = prepare(test, zm)
+        return evaluate(model, prepared[zm]).to_dict()
+
+    mt = _load(shipped)
+    t_model = _load(runs / "T.pt")
+    rows: list[dict] = []
+    locs = {
+        "MonoLoco (single frame)": _load(runs / "L_monoloco.pt"),
+        "MT w/o L_dir": _load(runs / "L_nodir.pt"),
+        "MT": mt,
+    }
+    for name, loc in locs.items():
+        predictor = mt.predictor if name == "MT" else t_model.predictor
+        label = "MT (shipped, L→T→LT)" if name == "MT" else f"{name} + MT predictor"
+        rows.append({"table": "localizers", "row": label, **ev(_combine(loc, predictor))})
+        for kind, pname in (("kalman", "Kalman"), ("cv", "constant velocity")):
+            rows.append({"table": "rule predictors", "row": f"{name} + {pname}",
+                         **ev(_combine(loc, _rule_predictor(kind)))})  # fmt: skip
+    for label, ckpt in (("L→T", runs / "T.pt"), ("L→LT", runs / "LT_from_L.pt"),
+                        ("L→T→LT (shipped)", shipped)):  # fmt: skip
+        rows.append({"table": "training order", "row": label, **ev(_load(ckpt))})
+    fusion = ground_fusion_rows(mt, test)
+    return rows, fusion
+
+
+def ground_fusion_rows(mt, data) -> dict:
+    """Localization ADE of the shipped localizer with and without the ground-plane fusion, on the
+    test sequences whose every step is detected (the fusion needs the camera pose)."""
+    from mtvideo.model.evaluate import BINS
+    from mtvideo.pipeline.fusion import fuse_distance, ground_distance_arrays
+
+    full = np.asarray(data.valid).all(axis=1)
+    kps = np.asarray(data.keypoints)[full]
+    K = np.asarray(data.K)[full]
+    R = np.asarray(data.R_world_from_cam)[full]
+    C = np.asarray(data.cam_center)[full]
+    truth = np.asarray(data.pos_world)[full]
+    n, T = kps.shape[:2]
+    errs = {"off": [], "on": []}
+    dists = []
+    for start in range(0, n, 1024):
+        sl = slice(start, start + 1024)
+        loc = mt.localize(kps[sl], K[sl])
+        xyz = loc.xyz_cam.astype(np.float64)
+        r = loc.distance_m.astype(np.float64)
+        b = loc.sigma_m.astype(np.float64)
+        m = len(xyz)
+        K_steps = np.repeat(K[sl][:, None], T, axis=1).reshape(m * T, 3, 3)
+        rg, sg = ground_distance_arrays(
+            K_steps,
+            R[sl].reshape(-1, 3, 3),
+            C[sl].reshape(-1, 3),
+            kps[sl].reshape(-1, 17, 3),
+            loc.box_size_m[..., 0].reshape(-1),
+        )
+        rf, _ = fuse_distance(r.reshape(-1), b.reshape(-1), rg, sg)
+        scale = (rf / np.maximum(r.reshape(-1), 1e-6)).reshape(m, T, 1)
+        for key, cam in (("off", xyz), ("on", xyz * scale)):
+            world = np.einsum("ntij,ntj->nti", R[sl], cam) + C[sl]
+            errs[key].append(np.linalg.norm(world[..., :2] - truth[sl][..., :2], axis=-1))
+        dists.append(np.linalg.norm(truth[sl] - C[sl], axis=-1))
+    d = np.concatenate(dists).reshape(-1)
+    out = {"sequences": int(n)}
+    for key in ("off", "on"):
+        e = np.concatenate(errs[key]).reshape(-1)
+        out[key] = {"overall": float(e.mean())}
+        for lo, hi, name in BINS:
+            sel = (d >= lo) & (d < hi)
+            out[key][name] = float(e[sel].mean()) if sel.any() else math.nan
+    return out
+
+
+def _train_predictor(train: np.ndarray, steps: int, seed: int = 0):
+    """A fresh MT predictor trained on true-position windows (N, 10, 2), relative to step 4."""
+    from mtvideo.model.checkpoint import make_module
+    from mtvideo.model.losses import trajectory_loss
+
+    torch.manual_seed(seed)
+    pred = make_module("predictor", "transformer", None)
+    opt = torch.optim.Adam(pred.parameters(), lr=1e-4)
+    x = torch.as_tensor(train, dtype=torch.float32)
+    g = torch.Generator().manual_seed(seed)
+    pred.train()
+    for _ in range(steps):
+        idx = torch.randint(0, len(x), (64,), generator=g)
+        w = x[idx]
+        # random rotations: the scenes' frames have no meaning
+        a = torch.rand(len(w), generator=g) * 2 * math.pi
+        rot = torch.stack([torch.cos(a), -torch.sin(a), torch.sin(a), torch.cos(a)], 1)
+        w = w @ rot.view(-1, 2, 2).transpose(1, 2)
+        anchor = w[:, 3:4]
+        out = pred(w[:, :4] - anchor)
+        loss = trajectory_loss(out, w[:, 4:] - anchor)
+        opt.zero_grad()
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(pred.parameters(), 1.0)
+        opt.step()
+    return pred.eval()
+
+
+@torch.no_grad()
+def _ade_fde(predictor, windows: np.ndarray) -> tuple[float, float]:
+    x = torch.as_tensor(windows, dtype=torch.float32)
+    anchor = x[:, 3:4]
+    out = predictor(x[:, :4] - anchor) + anchor
+    err = torch.linalg.vector_norm(out - x[:, 4:], dim=-1)
+    return float(err.mean()), float(err[:, -1].mean())
+
+
+def eth_ucy_rows(shipped: Path, steps: int) -> list[dict]:
+    from mtvideo.synth.trajectories import loso_folds, scene_windows
+
+    mt = _load(shipped)
+    rows = []
+    for held, train, test in loso_folds(SHARED / "eth_ucy"):
+        row = {"scene": held, "windows": len(test)}
+        row["MT predictor (LOSO)"] = _ade_fde(_train_predictor(train, steps), test)
+        row["constant velocity"] = _ade_fde(_rule_predictor("cv").eval(), test)
+        row["Kalman"] = _ade_fde(_rule_predictor("kalman").eval(), test)
+        if held in ("eth", "hotel"):  # never seen by the shipped model (test split)
+            row["shipped MT predictor"] = _ade_fde(mt.predictor.eval(), test)
+        rows.append(row)
+    del scene_windows
+    return rows
+
+
+def kitti_rows(shipped: Path) -> dict:
+    from mtvideo.model.convert import from_kitti_json
+    from mtvideo.model.evaluate import BINS
+
+    data = from_kitti_json(SHARED / "kitti_pifpaf" / "train.json")
+    mt = _load(shipped)
+    kps = np.asarray(data.keypoints)  # (N, 1, 17, 3)
+    K = np.asarray(data.K)
+    loc = mt.localize(kps, K)
+    r_hat = loc.distance_m[:, 0]
+    truth = np.asarray(data.pos_world)[:, 0]
+    C = np.asarray(data.cam_center)[:, 0]
+    r = np.linalg.norm(truth - C, axis=-1)
+    k = kps[:, 0]
+    vis = k[:, :, 2] > 0
+    ys = np.where(vis, k[:, :, 1], np.nan)
+    h_px = np.nanmax(ys, axis=1) - np.nanmin(ys, axis=1)
+    r_prior = K[:, 1, 1] * 1.7 / np.maximum(h_px, 1.0)
+    out = {"instances": len(r)}
+    for name, est in (("shipped localizer", r_hat), ("height prior", r_prior)):
+        e = np.abs(est - r)
+        res = {"overall": float(np.mean(e)), "median": float(np.median(e))}
+        for lo, hi, label in BINS:
+            sel = (r >= lo) & (r < hi)
+            res[label] = float(e[sel].mean()) if sel.any() else math.nan
+        out[name] = res
+    return out
+
+
+def _fmt(v) -> str:
+    return "–" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f"{v:.3f}"
+
+
+def markdown(rows, fusion, eth, kitti, meta) -> str:
+    bins = ("0-10 m", "10-20 m", "20-30 m", ">30 m")
+    lines = [
+        f"Produced by `python benchmarks/results.py` ({meta}).",
+        "",
+        "**1. Held-out synthetic test split** (scenes biwi_eth and biwi_hotel, never trained on).",
+        "Localization ADE in BEV over every detected step; prediction ADE/FDE over the 6 future",
+        "steps, absolute (anchored at the estimated last observed position). Metres.",
+        "",
+        "| table | model | loc ADE | pred ADE | pred FDE | "
+        + " | ".join(f"loc {b}" for b in bins)
+        + " |",
+        "|---|---|---|---|---|" + "---|" * len(bins),
+    ]
+    for r in rows:
+        o = r["overall"]
+        lines.append(
+            f"| {r['table']} | {r['row']} | {_fmt(o['loc_ade'])} | {_fmt(o['pred_ade'])} | "
+            f"{_fmt(o['pred_fde'])} | "
+            + " | ".join(_fmt(r["bins"].get(b, {}).get("loc_ade")) for b in bins)
+            + " |"
+        )
+    lines += [
+        "",
+        f"Camera-aware ground fusion (shipped localizer, {fusion['sequences']} fully detected "
+        "test sequences), localization ADE:",
+        "",
+        "| fusion | overall | " + " | ".join(bins) + " |",
+        "|---|---|" + "---|" * len(bins),
+    ]
+    for key, label in (
+        ("off", "learned distance only"),
+        ("on", "fused with the feet on the ground"),
+    ):
+        f = fusion[key]
+        lines.append(
+            f"| {label} | {_fmt(f['overall'])} | " + " | ".join(_fmt(f[b]) for b in bins) + " |"
+        )
+    lines += [
+        "",
+        "**2. ETH/UCY from true positions**, leave one scene out, obs 4 / pred 6 at 2 Hz, "
+        "ADE/FDE (m).",
+        "",
+        "| held-out scene | windows | MT predictor (LOSO) | constant velocity | Kalman "
+        "| shipped MT predictor |",
+        "|---|---|---|---|---|---|",
+    ]
+    for e in eth:
+        cells = []
+        for key in ("MT predictor (LOSO)", "constant velocity", "Kalman", "shipped MT predictor"):
+            cells.append("/".join(_fmt(v) for v in e[key]) if key in e else "–")
+        lines.append(f"| {e['scene']} | {e['windows']} | " + " | ".join(cells) + " |")
+    lines += [
+        "",
+        f"**3. Real OpenPifpaf keypoints on KITTI** ({kitti['instances']} instances of "
+        "`train.json`, never trained on): mean |r̂ − r| (m).",
+        "",
+        "| method | mean | median | " + " | ".join(bins) + " |",
+        "|---|---|---|" + "---|" * len(bins),
+    ]
+    for key in ("shipped localizer", "height prior"):
+        k = kitti[key]
+        lines.append(f"| {key} | {_fmt(k['overall'])} | {_fmt(k['median'])} | "
+                     + " | ".join(_fmt(k[b]) for b in bins) + " |")  # fmt: skip
+    return "\n".join(lines) + "\n"
+
+
+def _replace_block(path: Path, block: str) -> None:
+    if not path.is_file():
+        return
+    text = path.read_text(encoding="utf-8")
+    if START in text and END in text:
+        head, rest = text.split(START, 1)
+        _, tail = rest.split(END, 1)
+        path.write_text(f"{head}{START}\n{block}{END}{tail}", encoding="utf-8")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--data", type=Path, required=True, help="synthetic dataset folder")
+    parser.add_argument("--runs", type=Path, required=True, help="folder of the trained runs")
+    parser.add_argument("--shipped", type=Path,
+                        default=REPO / "mtvideo" / "weights" / "monotransmotion.pt")  # fmt: skip
+    parser.add_argument("--eth-steps", type=int, default=3000, help="LOSO predictor steps")
+    parser.add_argument("--no-write", action="store_true", help="only print")
+    args = parser.parse_args()
+    t0 = time.perf_counter()
+    rows, fusion = synthetic_rows(args.data, args.runs, args.shipped)
+    eth = eth_ucy_rows(args.shipped, args.eth_steps)
+    kitti = kitti_rows(args.shipped)
+    meta = f"data {args.data.name}, {time.perf_counter() - t0:.0f} s"
+    md = markdown(rows, fusion, eth, kitti, meta)
+    print(md)
+    if not args.no_write:
+        (REPO / "docs").mkdir(exist_ok=True)
+        (REPO / "docs" / "results.md").write_text("# Results\n\n" + md, encoding="utf-8")
+        record = {"synthetic": rows, "ground_fusion": fusion, "eth_ucy": eth, "kitti": kitti}
+        (REPO / "docs" / "results.json").write_text(json.dumps(record, indent=2), encoding="utf-8")
+        for doc in (REPO / "README.md", REPO / "docs" / "model_card.md"):
+            _replace_block(doc, md)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,48 @@
+"""Store a trained checkpoint as the package's shipped weights (float16, with provenance).
+
+    python scripts/ship_model.py RUNS/LT.pt [--out mtvideo/weights/monotransmotion.pt]
+
+The weights are stored in float16 (half the size; the modules stay float32 when loaded, and the
+metrics in docs/model_card.md are computed from this very file).
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+from pathlib import Path
+
+import torch
+
+from mtvideo.io_utils import atomic_path
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("checkpoint", type=Path)
+    parser.add_argument(
+        "--out", type=Path, default=REPO / "mtvideo" / "weights" / "monotransmotion.pt"
+    )
+    args = parser.parse_args()
+    payload = torch.load(args.checkpoint, map_location="cpu", weights_only=True)
+    for part in ("localizer", "predictor"):
+        sd = payload[part]["state_dict"]
+        payload[part]["state_dict"] = {
+            k: v.half() if v.is_floating_point() else v for k, v in sd.items()
+        }
+    payload["shipped_from"] = {
+        "file": args.checkpoint.name,
+        "sha256": hashlib.sha256(args.checkpoint.read_bytes()).hexdigest(),
+        "storage": "float16",
+    }
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(args.out) as tmp:
+        torch.save(payload, tmp)
+    size = args.out.stat().st_size / 1e6
+    print(f"wrote {args.out} ({size:.1f} MB)")
+
+
+if __name__ == "__main__":
+    main()
