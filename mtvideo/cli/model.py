@@ -323,20 +323,30 @@ def evaluate_command(
     threads: ThrOpt = 0,
 ) -> None:
     """Localization ADE and prediction ADE/FDE, overall and by distance (0-10-20-30 m)."""
-    from mtvideo.model.checkpoint import import_official, load_model
+    from mtvideo.model.checkpoint import import_official, load_checkpoint, load_model
     from mtvideo.model.convert import load_data
     from mtvideo.model.evaluate import evaluate
     from mtvideo.model.mt import MonoTransmotion, build_model
 
     _setup(device, threads)
+    untrained = ""
     if json_out is not None and not json_out.parent.is_dir():
         raise InputError("the output folder does not exist", json_out.parent)
     if official_localizer is not None:
         if official_predictor is None:
             raise InputError("--official-localizer needs --official-predictor too")
         mt = import_official(official_localizer, official_predictor).to(device)
+    elif model is not None:
+        mt, info = load_checkpoint(model, device)
+        stages = {h.get("stage") for h in info.get("history", [])}
+        if (
+            predictor is PredictorKind.model
+            and mt.predictor_kind == "transformer"
+            and not (stages & {"predictor", "joint"})
+        ):
+            untrained = f"{model} has no trained predictor (stages: {', '.join(sorted(stages))})"
     else:
-        mt = load_model(model, device)
+        mt = load_model(None, device)
     if predictor is not PredictorKind.model:
         rule = build_model(predictor=predictor.value).predictor
         mt = MonoTransmotion(mt.localizer, rule).eval()
@@ -344,6 +354,9 @@ def evaluate_command(
     result = evaluate(mt, dataset, batch_size=batch_size)
     title = f"{data} ({dataset.seq_len}-step sequences, {len(dataset)})"
     Console().print(results_table(result, title))
+    if untrained and result.overall.pred_sequences:
+        err.print(f"warning: {untrained}; its prediction numbers are meaningless (train stage T, "
+                  "or pass --predictor kalman)")  # fmt: skip
     if json_out is not None:
         from mtvideo.io_utils import atomic_open
 
