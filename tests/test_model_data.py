@@ -11,6 +11,7 @@ import torch
 from mtvideo.errors import InputError
 from mtvideo.model.batches import prepare
 from mtvideo.model.convert import (
+    convert_released_folder,
     from_kitti_json,
     from_monotransmotion_json,
     load_data,
@@ -137,6 +138,11 @@ def test_monotransmotion_json_converter_round_trip(tmp_path):
     d = np.angle(np.exp(1j * (back.yaw_world - data.yaw_world)))
     assert np.abs(d).max() < 0.02
     assert len(load_data(tmp_path / "nusc", "train")) == 4  # the released folder layout
+    with pytest.raises(InputError, match=r"without a val/ split.*convert_released_folder"):
+        load_data(tmp_path / "nusc", "val")
+    out = convert_released_folder(tmp_path / "nusc", tmp_path / "ours", val_fraction=0.25)
+    train, val = load_data(out, "train"), load_data(out, "val")
+    assert len(train) == 3 and len(val) == 1 and set(val.scene).isdisjoint(train.scene)
     # without 'kps', pixels come back from X and K
     doc = _to_official(data[:1])[0]
     del doc["kps"]

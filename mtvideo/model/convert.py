@@ -237,6 +237,12 @@ def load_data(path: str | Path, split: str = "train") -> TrajectoryData:
             return from_monotransmotion_json(sub)
         if any(path.glob("*.json")):
             return from_monotransmotion_json(path)
+        if any((path / s).is_dir() and any((path / s).glob("*.json")) for s in SPLITS):
+            raise InputError(
+                f"released MonoTransmotion folder without a {split}/ split; convert it with "
+                "mtvideo.model.convert.convert_released_folder (carves val/ out of train/)",
+                path,
+            )
         raise InputError("not a dataset folder (no meta.json, shards or JSON files)", path)
     if path.suffix == ".npz":
         from mtvideo.model.data import read_shard
@@ -257,3 +263,34 @@ def load_data(path: str | Path, split: str = "train") -> TrajectoryData:
         **{k: np.asarray(v)[None] for k, v in _official_sequence(doc, path).items()},
         source=str(path),
     )
+
+
+def split_by_scene(data: TrajectoryData, fraction: float, seed: int = 0):
+    """(rest, held_out): about ``fraction`` of the scenes (all their sequences) held out."""
+    scenes = np.unique(data.scene)
+    rng = np.random.default_rng(seed)
+    n_held = max(1, round(fraction * len(scenes))) if len(scenes) > 1 else 0
+    held = set(rng.permutation(scenes)[:n_held].tolist())
+    mask = np.array([s in held for s in data.scene])
+    return data[~mask], data[mask]
+
+
+def convert_released_folder(
+    src: str | Path, dst: str | Path, val_fraction: float = 0.1, seed: int = 0
+) -> Path:
+    """Released ``src/{train,test}/*.json`` -> our dataset ``dst`` with train/, val/, test/.
+
+    The released data has no validation split; ``val_fraction`` of the training scenes (by the
+    sequences' ``names``) become ``val/``, so model selection never looks at ``test/``.
+    """
+    from mtvideo.model.data import write_dataset
+
+    src = Path(src)
+    train = from_monotransmotion_json(src / "train")
+    rest, val = split_by_scene(train, val_fraction, seed)
+    splits = {"train": rest, "val": val}
+    if (src / "test").is_dir():
+        splits["test"] = from_monotransmotion_json(src / "test")
+    meta = {"generator": "released MonoTransmotion JSON", "source": str(src),
+            "val_fraction": val_fraction, "seed": seed}  # fmt: skip
+    return write_dataset(dst, splits, meta=meta)
