@@ -216,8 +216,9 @@ def kitti_rows(shipped: Path) -> dict:
     return out
 
 
-def _fmt(v) -> str:
-    return "–" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f"{v:.3f}"
+def _fmt(v, digits: int = 3) -> str:
+    bad = v is None or (isinstance(v, float) and not math.isfinite(v))
+    return "–" if bad else f"{v:.{digits}f}"
 
 
 def markdown(rows, fusion, eth, kitti, meta) -> str:
@@ -227,17 +228,19 @@ def markdown(rows, fusion, eth, kitti, meta) -> str:
         "",
         "**1. Held-out synthetic test split** (scenes biwi_eth and biwi_hotel, never trained on).",
         "Localization ADE in BEV over every detected step; prediction ADE/FDE over the 6 future",
-        "steps, absolute (anchored at the estimated last observed position). Metres.",
+        "steps, absolute (anchored at the estimated last observed position). Metres. Heading:",
+        "mean angle (degrees) between the estimated and the true BEV step of a walking person.",
         "",
-        "| table | model | loc ADE | pred ADE | pred FDE | "
+        "| table | model | loc ADE | heading | pred ADE | pred FDE | "
         + " | ".join(f"loc {b}" for b in bins)
         + " |",
-        "|---|---|---|---|---|" + "---|" * len(bins),
+        "|---|---|---|---|---|---|" + "---|" * len(bins),
     ]
     for r in rows:
         o = r["overall"]
         lines.append(
-            f"| {r['table']} | {r['row']} | {_fmt(o['loc_ade'])} | {_fmt(o['pred_ade'])} | "
+            f"| {r['table']} | {r['row']} | {_fmt(o['loc_ade'])} | {_fmt(o['heading_err'], 1)} | "
+            f"{_fmt(o['pred_ade'])} | "
             f"{_fmt(o['pred_fde'])} | "
             + " | ".join(_fmt(r["bins"].get(b, {}).get("loc_ade")) for b in bins)
             + " |"
@@ -287,6 +290,13 @@ def markdown(rows, fusion, eth, kitti, meta) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _write(path: Path, text: str) -> None:
+    from mtvideo.io_utils import atomic_open
+
+    with atomic_open(path, "w", encoding="utf-8") as fh:
+        fh.write(text)
+
+
 def _replace_block(path: Path, block: str) -> None:
     if not path.is_file():
         return
@@ -294,7 +304,7 @@ def _replace_block(path: Path, block: str) -> None:
     if START in text and END in text:
         head, rest = text.split(START, 1)
         _, tail = rest.split(END, 1)
-        path.write_text(f"{head}{START}\n{block}{END}{tail}", encoding="utf-8")
+        _write(path, f"{head}{START}\n{block}{END}{tail}")
 
 
 def main() -> None:
@@ -315,9 +325,9 @@ def main() -> None:
     print(md)
     if not args.no_write:
         (REPO / "docs").mkdir(exist_ok=True)
-        (REPO / "docs" / "results.md").write_text("# Results\n\n" + md, encoding="utf-8")
+        _write(REPO / "docs" / "results.md", "# Results\n\n" + md)
         record = {"synthetic": rows, "ground_fusion": fusion, "eth_ucy": eth, "kitti": kitti}
-        (REPO / "docs" / "results.json").write_text(json.dumps(record, indent=2), encoding="utf-8")
+        _write(REPO / "docs" / "results.json", json.dumps(record, indent=2))
         for doc in (REPO / "README.md", REPO / "docs" / "model_card.md"):
             _replace_block(doc, md)
 

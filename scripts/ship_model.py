@@ -19,6 +19,23 @@ from mtvideo.io_utils import atomic_path
 REPO = Path(__file__).resolve().parents[1]
 
 
+def scrub(value):
+    """The provenance with every absolute path cut to its last two parts: the shipped file must
+    not name folders of the machine it was trained on."""
+    if isinstance(value, dict):
+        return {k: scrub(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return type(value)(scrub(v) for v in value)
+    if isinstance(value, str) and "/" in value:
+        words = []
+        for word in value.split(" "):
+            if word.startswith("/") or word.startswith("~"):
+                word = "/".join(Path(word).parts[-2:])
+            words.append(word)
+        return " ".join(words)
+    return value
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("checkpoint", type=Path)
@@ -27,6 +44,9 @@ def main() -> None:
     )
     args = parser.parse_args()
     payload = torch.load(args.checkpoint, map_location="cpu", weights_only=True)
+    payload = {k: v if k in ("localizer", "predictor") else scrub(v) for k, v in payload.items()}
+    for part in ("localizer", "predictor"):
+        payload[part] = {k: v if k == "state_dict" else scrub(v) for k, v in payload[part].items()}
     for part in ("localizer", "predictor"):
         sd = payload[part]["state_dict"]
         payload[part]["state_dict"] = {

@@ -172,6 +172,6 @@ def test_evaluate_command_with_released_weights(tmp_path):
     args = ["evaluate", "--data", str(tmp_path / "ds"), "--threads", "1",
             "--official-localizer", str(tmp_path / "best_loc_model.pth"),
             "--official-predictor", str(tmp_path / "best_traj_model.pth")]  # fmt: skip
-    res = CliRunner().invoke(app, args)
+    res = CliRunner().invoke(app, args, terminal_width=200)
     assert res.exit_code == 0, res.output
     assert "pred ADE" in res.output

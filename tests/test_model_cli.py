@@ -76,11 +76,13 @@ def test_user_errors(trained, dataset, tmp_path):
 def test_evaluate_toy_test_split(trained, dataset, tmp_path):
     out = tmp_path / "metrics.json"
     res = runner.invoke(app, ["evaluate", "--data", str(dataset), "--model", str(trained / "lt.pt"),
-                              "--json", str(out)])  # fmt: skip
+                              "--json", str(out)], terminal_width=200)  # fmt: skip
     assert res.exit_code == 0, res.output
-    assert "loc ADE" in res.output and "10-20 m" in res.output
+    assert "loc ADE" in res.output and "10-20 m" in res.output and "heading" in res.output
     metrics = json.loads(out.read_text())
     assert metrics["overall"]["pred_sequences"] > 0
+    assert metrics["overall"]["heading_steps"] > 0
+    assert 0.0 <= metrics["overall"]["heading_err"] <= 180.0
     res = runner.invoke(app, ["evaluate", "--data", str(dataset), "--model", str(trained / "lt.pt"),
                               "--predictor", "kalman"])  # fmt: skip
     assert res.exit_code == 0, res.output

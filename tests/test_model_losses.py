@@ -118,3 +118,25 @@ def test_directional_term_uses_z_not_z_squared():
     c2 = (1 + 3.25 * 0.5) / (math.sqrt(1 + 3.25**2) * math.sqrt(1.25))
     assert float(wrong) == pytest.approx(1 - (c1 + c2) / 2, rel=1e-5)
     assert float(wrong) > 0.05
+
+
+def test_heading_errors_measure_the_step_direction():
+    import numpy as np
+
+    from mtvideo.model.evaluate import heading_errors
+
+    t = torch.arange(5, dtype=torch.float32)
+    truth = torch.stack([t, torch.zeros(5)], -1)[None]  # walking along +x, 1 m a step
+    valid = torch.ones(1, 5, dtype=torch.bool)
+    r = torch.full((1, 5), 12.0)
+    turned = torch.stack([torch.zeros(5), t], -1)[None]  # same speed, along +y
+    angle, r_step = heading_errors(turned, truth, valid, r)
+    np.testing.assert_allclose(angle, 90.0, atol=1e-4)
+    assert r_step.tolist() == [12.0] * 4
+    backwards = truth.flip(1) + 3.0  # offset does not matter, direction does
+    np.testing.assert_allclose(heading_errors(backwards, truth, valid, r)[0], 180.0, atol=1e-4)
+    # a standing person's steps and a missed frame are not scored
+    valid[0, 2] = False
+    truth[0, 4] = truth[0, 3]
+    angle, _ = heading_errors(truth + 0.5, truth, valid, r)
+    assert len(angle) == 1 and abs(float(angle[0])) < 1e-4

@@ -3,6 +3,9 @@
 * Localization: the causal estimate of every detected frame with a known true position is turned
   into world XY with that frame's camera pose; the error is the BEV distance to the truth,
   averaged over frames (``loc_ade``). ``dist_err`` is the mean |r_hat - r| (MonoLoco's ALE).
+  ``heading_err`` (degrees) is the mean angle between the estimated and the true BEV step
+  (t-1 -> t) over consecutive scored frames where the person moved at least 0.1 m: what the
+  directional loss is about, and what a predictor reads from the observed track.
 * Prediction (sequences with at least obs + pred steps and every observed step detected): the
   localizer sees the observed steps only; the predictor's output is compared with the true
   future world XY. The error is absolute (the anchor is the estimated last observed position,
@@ -36,6 +39,8 @@ class Metrics:
     loc_ade: float = float("nan")
     dist_err: float = float("nan")
     loc_frames: int = 0
+    heading_err: float = float("nan")
+    heading_steps: int = 0
     pred_ade: float = float("nan")
     pred_fde: float = float("nan")
     pred_sequences: int = 0
@@ -81,12 +86,28 @@ def localize_prepared(model, p: Prepared, batch_size: int = 512, length: int | N
 
 
 def localization_errors(model, p: Prepared, batch_size: int = 512):
-    """Per-frame BEV errors, |r_hat - r| and true r of the scored frames (1-D arrays)."""
+    """Per-frame BEV errors, |r_hat - r| and true r of the scored frames (1-D arrays), and the
+    heading errors (degrees) and true r of the scored moving steps."""
     world, dist = localize_prepared(model, p, batch_size)
     t = p.targets
     m = t.valid.cpu()
-    bev = torch.linalg.vector_norm(world[..., :2] - t.pos_world.cpu()[..., :2], dim=-1)
-    return bev[m].numpy(), (dist - t.r.cpu()).abs()[m].numpy(), t.r.cpu()[m].numpy()
+    truth = t.pos_world.cpu()[..., :2]
+    bev = torch.linalg.vector_norm(world[..., :2] - truth, dim=-1)
+    r = t.r.cpu()
+    heading, r_step = heading_errors(world[..., :2], truth, m, r)
+    return bev[m].numpy(), (dist - r).abs()[m].numpy(), r[m].numpy(), heading, r_step
+
+
+def heading_errors(est, truth, valid, r, min_step: float = 0.1):
+    """Angles (degrees) between estimated and true steps of (N, T, 2) tracks, and the true
+    distance at the step's end, over valid consecutive frames with a true step >= ``min_step``."""
+    v_est = est[:, 1:] - est[:, :-1]
+    v_true = truth[:, 1:] - truth[:, :-1]
+    keep = valid[:, 1:] & valid[:, :-1] & (torch.linalg.vector_norm(v_true, dim=-1) >= min_step)
+    cross = v_est[..., 0] * v_true[..., 1] - v_est[..., 1] * v_true[..., 0]
+    dot = (v_est * v_true).sum(-1)
+    angle = torch.rad2deg(torch.atan2(cross.abs(), dot))
+    return angle[keep].numpy(), r[:, 1:][keep].numpy()
 
 
 @torch.no_grad()
@@ -122,22 +143,27 @@ def prediction_errors(model, p: Prepared, obs_len: int, pred_len: int, batch_siz
 def evaluate(model, data: TrajectoryData | Prepared, batch_size: int = 512) -> EvalResult:
     """All metrics of ``model`` on ``data`` (see the module docstring)."""
     p = data if isinstance(data, Prepared) else prepare(data, model.localizer.config.zero_missing)
-    bev, derr, r = localization_errors(model, p, batch_size)
+    bev, derr, r, heading, r_step = localization_errors(model, p, batch_size)
     ade, fde, r_last = prediction_errors(model, p, model.obs_len, model.pred_len, batch_size)
 
-    def metrics(lm, pm) -> Metrics:
+    def metrics(lm, pm, hm) -> Metrics:
         f = fde[pm]
         f = f[np.isfinite(f)]
         return Metrics(
             loc_ade=_mean(bev[lm]),
             dist_err=_mean(derr[lm]),
             loc_frames=int(lm.sum()),
+            heading_err=_mean(heading[hm]),
+            heading_steps=int(hm.sum()),
             pred_ade=_mean(ade[pm]),
             pred_fde=_mean(f),
             pred_sequences=int(pm.sum()),
         )
 
-    result = EvalResult(overall=metrics(np.ones(len(bev), bool), np.ones(len(ade), bool)))
+    every = (np.ones(len(bev), bool), np.ones(len(ade), bool), np.ones(len(heading), bool))
+    result = EvalResult(overall=metrics(*every))
     for lo, hi, name in BINS:
-        result.bins[name] = metrics((r >= lo) & (r < hi), (r_last >= lo) & (r_last < hi))
+        result.bins[name] = metrics(
+            (r >= lo) & (r < hi), (r_last >= lo) & (r_last < hi), (r_step >= lo) & (r_step < hi)
+        )
     return result

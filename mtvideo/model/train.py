@@ -172,7 +172,7 @@ def train(
 
     def validate() -> float:
         if stage == "localizer":
-            bev, _, _ = localization_errors(model, pval)
+            bev = localization_errors(model, pval)[0]
             return float(np.mean(bev))
         ade, _, _ = prediction_errors(model, pval, obs, pred)
         return float(np.mean(ade))
