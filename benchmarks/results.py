@@ -326,7 +326,14 @@ def main() -> None:
     if not args.no_write:
         (REPO / "docs").mkdir(exist_ok=True)
         _write(REPO / "docs" / "results.md", "# Results\n\n" + md)
-        record = {"synthetic": rows, "ground_fusion": fusion, "eth_ucy": eth, "kitti": kitti}
+        synth_meta = json.loads((args.data / "meta.json").read_text(encoding="utf-8"))
+        record = {
+            "data": {k: synth_meta[k] for k in ("n", "seed", "generator_version", "counts")},
+            "synthetic": rows,
+            "ground_fusion": fusion,
+            "eth_ucy": eth,
+            "kitti": kitti,
+        }
         _write(REPO / "docs" / "results.json", json.dumps(record, indent=2))
         for doc in (REPO / "README.md", REPO / "docs" / "model_card.md"):
             _replace_block(doc, md)

@@ -5,10 +5,9 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
-from mtvideo.cli.console import console, err_console, print_error
+from mtvideo.cli.console import console, print_error, progress_bar
 from mtvideo.pipeline.settings import ProcessSettings
 
 
@@ -26,15 +25,7 @@ def run_batch_with_progress(
 
     frames_done: dict[int, int] = {}
     t0 = time.perf_counter()
-    with Progress(
-        TextColumn("[bold]videos"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("{task.fields[fps]} frames/s"),
-        TextColumn("ETA"),
-        TimeRemainingColumn(),
-        console=err_console,
-    ) as bar:
+    with progress_bar("{task.fields[fps]} frames/s") as bar:
         task = bar.add_task("videos", total=None, fps="–")
 
         def rate() -> str:

@@ -14,13 +14,10 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from mtvideo.cli.console import console, err_console, progress_bar
 from mtvideo.errors import InputError, ResourceError
-
-err = Console(stderr=True, highlight=False)
 
 train_app = typer.Typer(
     help="Train MonoTransmotion: localizer (L), then predictor (T), then joint (LT).",
@@ -105,15 +102,7 @@ def _run_training(
     train_data = load_data(data, "train")
     val_data = load_data(data, "val")
     metric = "val loc ADE" if stage == "localizer" else "val pred ADE"
-    with Progress(
-        TextColumn("[bold]{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("{task.fields[status]}"),
-        TimeElapsedColumn(),
-        console=err,
-        transient=False,
-    ) as progress:
+    with progress_bar("{task.fields[status]}") as progress:
         task = progress.add_task(f"{stage} epoch 1/{settings.epochs}", total=None, status="")
 
         def on_batch(done: int, total: int) -> None:
@@ -148,7 +137,7 @@ def _run_training(
             on_batch=on_batch,
             on_epoch=on_epoch,
         )
-    err.print(
+    err_console.print(
         f"best {metric} {result.best_metric:.3f} m at epoch {result.best_epoch + 1}; "
         f"{result.sequences_per_s:.0f} sequences/s; saved {out}"
     )
@@ -270,16 +259,16 @@ def _fmt(v: float, n: int) -> str:
 
 
 def results_table(result, title: str) -> Table:
-    table = Table(title=title)
+    table = Table(title=title, caption="metres; heading: mean step-direction error, degrees")
     for col in (
         "distance",
-        "loc frames",
-        "loc ADE (m)",
-        "|Δr| (m)",
-        "heading (°)",
-        "pred seqs",
-        "pred ADE (m)",
-        "pred FDE (m)",
+        "frames",
+        "loc ADE",
+        "|Δr|",
+        "heading",
+        "seqs",
+        "pred ADE",
+        "pred FDE",
     ):
         table.add_column(col, justify="right")
     rows = [("all", result.overall), *result.bins.items()]
@@ -355,10 +344,10 @@ def evaluate_command(
     dataset = load_data(data, split)
     result = evaluate(mt, dataset, batch_size=batch_size)
     title = f"{data} ({dataset.seq_len}-step sequences, {len(dataset)})"
-    Console().print(results_table(result, title))
+    console.print(results_table(result, title))
     if untrained and result.overall.pred_sequences:
-        err.print(f"warning: {untrained}; its prediction numbers are meaningless (train stage T, "
-                  "or pass --predictor kalman)")  # fmt: skip
+        err_console.print(f"warning: {untrained}; its prediction numbers are meaningless "
+                          "(train stage T, or pass --predictor kalman)")  # fmt: skip
     if json_out is not None:
         from mtvideo.io_utils import atomic_open
 

@@ -78,16 +78,7 @@ def poses(
     overwrite: Annotated[bool, typer.Option(help="Replace existing output files.")] = False,
 ) -> None:
     """Run only the 2D pose stage and write OpenPifpaf-style JSON lines (frame index and time)."""
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeElapsedColumn,
-        TimeRemainingColumn,
-    )
-
-    from mtvideo.cli.console import console, err_console
+    from mtvideo.cli.console import console, progress_bar
     from mtvideo.pose.run import check_output, metadata_path, run_poses
     from mtvideo.pose.select import select_estimator
 
@@ -107,16 +98,8 @@ def poses(
         keypoint_threshold=keypoint_threshold,
         instance_threshold=instance_threshold,
     )
-    with Progress(
-        TextColumn(f"poses ({selection.name})"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-        TimeRemainingColumn(),
-        console=err_console,
-        transient=True,
-    ) as bar:
-        task = bar.add_task("poses", total=None)
+    with progress_bar(transient=True) as bar:
+        task = bar.add_task(f"poses ({selection.name})", total=None)
 
         def progress(done: int, total: int) -> None:
             bar.update(task, completed=done, total=total or None)

@@ -7,17 +7,9 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.progress import (
-    BarColumn,
-    MofNCompleteColumn,
-    Progress,
-    TextColumn,
-    TimeElapsedColumn,
-    TimeRemainingColumn,
-)
 from rich.table import Table
 
-from mtvideo.cli.console import console, err_console
+from mtvideo.cli.console import console, progress_bar
 from mtvideo.errors import MtvideoError
 from mtvideo.pipeline.settings import ProcessSettings
 
@@ -139,16 +131,7 @@ def _process_one(path: Path, settings: ProcessSettings) -> None:
     from mtvideo.pipeline import process_video
 
     results = []
-    columns = (
-        TextColumn("[bold]{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("frames  {task.fields[fps]} fps"),
-        TimeElapsedColumn(),
-        TextColumn("ETA"),
-        TimeRemainingColumn(),
-    )
-    with Progress(*columns, console=err_console, transient=False) as bar:
+    with progress_bar("frames  {task.fields[fps]} fps") as bar:
         task = bar.add_task(path.name, total=None, fps="–")
 
         def on_progress(done: int, total: int) -> None:

@@ -45,15 +45,8 @@ def synth(
     ] = False,
 ) -> None:
     """Simulate monocular training sequences (keypoints, cameras, true positions) into --out."""
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TimeElapsedColumn,
-        TimeRemainingColumn,
-    )
 
-    from mtvideo.cli.console import console, err_console
+    from mtvideo.cli.console import console, progress_bar
     from mtvideo.synth.generate import generate_dataset
 
     def scenes(text: str) -> tuple[str, ...]:
@@ -68,14 +61,7 @@ def synth(
     )
     if workers == 0:
         workers = max(1, min(4, os.cpu_count() or 1))
-    columns = (
-        "[progress.description]{task.description}",
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-        TimeRemainingColumn(),
-    )
-    with Progress(*columns, console=err_console, transient=False) as bar:
+    with progress_bar() as bar:
         task = bar.add_task("synth", total=n)
         meta = generate_dataset(
             out,

@@ -1,0 +1,118 @@
+"""The shipped MonoTransmotion checkpoint: it loads, gives finite and plausible output on real
+OpenPifpaf keypoints (KITTI, never trained on), and ``mtvideo evaluate`` on it reproduces the
+numbers of the results table (``docs/results.json``, written by ``benchmarks/results.py``)."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from typer.testing import CliRunner
+
+from mtvideo.cli import app
+from mtvideo.model import load_model
+from mtvideo.model.convert import from_kitti_json
+
+REPO = Path(__file__).resolve().parents[1]
+SHIPPED = REPO / "mtvideo" / "weights" / "monotransmotion.pt"
+RESULTS = json.loads((REPO / "docs" / "results.json").read_text(encoding="utf-8"))
+runner = CliRunner()
+
+
+@pytest.fixture(autouse=True)
+def _one_thread():
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
+def _strings(value):
+    if isinstance(value, dict):
+        for k, v in value.items():
+            yield str(k)
+            yield from _strings(v)
+    elif isinstance(value, list | tuple):
+        for v in value:
+            yield from _strings(v)
+    elif isinstance(value, str):
+        yield value
+
+
+def test_shipped_file_is_small_half_precision_and_names_no_machine_path():
+    assert SHIPPED.stat().st_size < 25e6
+    payload = torch.load(SHIPPED, map_location="cpu", weights_only=True)
+    assert payload["shipped_from"]["storage"] == "float16"
+    for part in ("localizer", "predictor"):
+        floats = [v for v in payload[part]["state_dict"].values() if v.is_floating_point()]
+        assert floats and all(v.dtype == torch.float16 for v in floats)
+    meta = {k: v for k, v in payload.items() if k not in ("localizer", "predictor")}
+    meta |= {p: {k: v for k, v in payload[p].items() if k != "state_dict"}
+             for p in ("localizer", "predictor")}  # fmt: skip
+    absolute = re.compile(r"(^|[\s=:'\"])(/(root|work|home|tmp|Users|mnt|opt)/|[A-Z]:\\\\)")
+    assert not [s for s in _strings(meta) if absolute.search(s)]
+
+
+@pytest.fixture(scope="module")
+def kitti(shared_data):
+    return from_kitti_json(shared_data / "kitti_pifpaf" / "train.json")
+
+
+def test_real_keypoints_give_finite_plausible_distances(kitti):
+    mt = load_model(None)
+    loc = mt.localize(np.asarray(kitti.keypoints), np.asarray(kitti.K))
+    r_hat = loc.distance_m[:, 0]
+    truth = np.linalg.norm(np.asarray(kitti.pos_world)[:, 0] - np.asarray(kitti.cam_center)[:, 0],
+                           axis=-1)  # fmt: skip
+    assert np.isfinite(r_hat).all() and np.isfinite(loc.sigma_m).all()
+    assert (r_hat > 1.0).all() and (r_hat < 80.0).all()
+    assert (loc.sigma_m > 0).all()
+    heights = loc.box_size_m[:, 0, 0]
+    assert 1.3 < np.median(heights) < 2.0
+    err = np.abs(r_hat - truth)
+    assert np.median(err) < 0.15 * np.median(truth)
+    # the distance grows with the true distance: near and far people are told apart
+    assert np.corrcoef(r_hat, truth)[0, 1] > 0.9
+    # the uncertainty means something: the larger half of sigma has the larger errors
+    big = loc.sigma_m[:, 0] > np.median(loc.sigma_m[:, 0])
+    assert err[big].mean() > err[~big].mean()
+    future = mt.predict(np.array([[[0.0, 0.0], [0.6, 0.0], [1.2, 0.0], [1.8, 0.0]]]))
+    assert np.isfinite(future).all() and future[0, -1, 0] > 2.5  # keeps walking forward
+
+
+def test_evaluate_reproduces_the_kitti_row(shared_data, tmp_path):
+    out = tmp_path / "kitti.json"
+    res = runner.invoke(app, ["evaluate", "--data", str(shared_data / "kitti_pifpaf" /
+                                                       "train.json"), "--json", str(out)],
+                        terminal_width=200)  # fmt: skip
+    assert res.exit_code == 0, res.output
+    got = json.loads(out.read_text())["overall"]
+    table = RESULTS["kitti"]["shipped localizer"]
+    assert got["dist_err"] == pytest.approx(table["overall"], rel=1e-4)
+    assert got["loc_frames"] == RESULTS["kitti"]["instances"]
+    assert table["overall"] < RESULTS["kitti"]["height prior"]["overall"]
+
+
+def test_evaluate_reproduces_the_synthetic_row(tmp_path):
+    """Regenerate the synthetic data set bit for bit from its seed, then evaluate the shipped
+    file on its test split: the table's row comes back."""
+    data = RESULTS["data"]
+    ds = tmp_path / "synth"
+    res = runner.invoke(app, ["synth", "--out", str(ds), "--n", str(data["n"]),
+                              "--seed", str(data["seed"]), "--workers", "2"])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    assert json.loads((ds / "meta.json").read_text())["counts"] == data["counts"]
+    out = tmp_path / "synth.json"
+    res = runner.invoke(app, ["evaluate", "--data", str(ds), "--split", "test", "--json", str(out),
+                              "--threads", "1"], terminal_width=200)  # fmt: skip
+    assert res.exit_code == 0, res.output
+    got = json.loads(out.read_text())
+    row = next(r for r in RESULTS["synthetic"] if r["row"] == "L→T→LT (shipped)")
+    for key in ("loc_ade", "heading_err", "pred_ade", "pred_fde"):
+        assert got["overall"][key] == pytest.approx(row["overall"][key], rel=1e-4), key
+    for name, m in row["bins"].items():
+        assert got["bins"][name]["loc_ade"] == pytest.approx(m["loc_ade"], rel=1e-4, nan_ok=True)
