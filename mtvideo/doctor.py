@@ -131,15 +131,27 @@ def _pose_weights() -> list[Check]:
 
 
 def _model_weights() -> Check:
-    shipped = sorted(paths.PACKAGE_WEIGHTS.glob("*.pt")) if paths.PACKAGE_WEIGHTS.is_dir() else []
-    if shipped:
-        return Check("MonoTransmotion weights", "ok", ", ".join(p.name for p in shipped))
-    return Check(
-        "MonoTransmotion weights",
-        "fail",
-        f"no shipped checkpoint in {paths.PACKAGE_WEIGHTS}",
-        fix="reinstall mtvideo from a release or train one with `mtvideo train`",
-    )
+    """Load the shipped checkpoint for real: a truncated or foreign file fails here, not later."""
+    from mtvideo.errors import MtvideoError
+    from mtvideo.model.checkpoint import default_weights_path, load_checkpoint
+
+    found = default_weights_path()
+    if found is None:
+        return Check(
+            "MonoTransmotion weights",
+            "fail",
+            f"no shipped checkpoint in {paths.PACKAGE_WEIGHTS}",
+            fix="reinstall mtvideo from a release or train one with `mtvideo train`",
+        )
+    try:
+        model, info = load_checkpoint(found)
+    except MtvideoError as exc:
+        return Check("MonoTransmotion weights", "fail", str(exc), fix="reinstall mtvideo")
+    stored = info.get("shipped_from", {}).get("storage", "float32")
+    kinds = f"{model.localizer_kind} localizer + {model.predictor_kind} predictor"
+    size = found.stat().st_size / 1e6
+    detail = f"{found.name} ({size:.1f} MB, {stored}): {kinds}"
+    return Check("MonoTransmotion weights", "ok", detail)
 
 
 def _caches() -> Check:

@@ -37,10 +37,24 @@ def test_every_command_has_help():
 
 
 def test_doctor_runs_and_reports():
+    """On a machine set up by scripts/setup.sh everything the main job needs is there."""
     result = runner.invoke(app, ["doctor"], terminal_width=200)
     assert "torch" in result.stdout and "PyAV" in result.stdout
-    # exit 0 when everything required is there, 1 (never a crash) otherwise
-    assert result.exit_code in (0, 1), result.output
+    assert result.exit_code == 0, result.output
+    line = next(x for x in result.stdout.splitlines() if "MonoTransmotion weights" in x)
+    assert " ok " in line and "float16" in line
+
+
+def test_doctor_fails_on_a_broken_checkpoint(tmp_path, monkeypatch):
+    import mtvideo.model.checkpoint as checkpoint
+
+    junk = tmp_path / "monotransmotion.pt"
+    junk.write_bytes(b"not a checkpoint")
+    monkeypatch.setattr(checkpoint, "default_weights_path", lambda: junk)
+    result = runner.invoke(app, ["doctor"], terminal_width=250)
+    assert result.exit_code == 1
+    line = next(x for x in result.stdout.splitlines() if "MonoTransmotion weights" in x)
+    assert "missing" in line and "cannot read" in " ".join(result.stdout.split())
 
 
 def test_console_script_error_is_one_line(tmp_path):

@@ -26,6 +26,27 @@ def check_readable(path: Path) -> None:
         raise InputError("empty file (0 bytes)", path)
 
 
+def _looks_like_a_container(path: Path) -> bool:
+    """True when the file starts like an MP4/MOV, Matroska/WebM or AVI: if FFmpeg still cannot
+    open it, the file was cut short (an MP4 whose index sits at the end) or damaged."""
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(12)
+    except OSError:
+        return False
+    return head[4:8] in (b"ftyp", b"moov", b"mdat", b"free", b"wide") or head[:4] in (
+        b"\x1a\x45\xdf\xa3",
+        b"RIFF",
+    )
+
+
+def open_error(path: Path, exc: BaseException) -> InputError:
+    """The user's error for a file FFmpeg refuses to open."""
+    if _looks_like_a_container(path):
+        return InputError(f"damaged or truncated video, cannot be opened ({_reason(exc)})", path)
+    return InputError(f"not a readable video ({_reason(exc)})", path)
+
+
 def _reason(exc: BaseException) -> str:
     text = getattr(exc, "strerror", None) or str(exc)
     text = text.split(":")[-1].strip() if ":" in text and "'" in text else text
@@ -39,7 +60,7 @@ def open_container(path: Path) -> Iterator[av.container.InputContainer]:
     try:
         container = av.open(str(path), mode="r")
     except (av.FFmpegError, OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"not a readable video ({_reason(exc)})", path) from None
+        raise open_error(path, exc) from None
     try:
         if not container.streams.video:
             raise InputError("has no video stream", path)

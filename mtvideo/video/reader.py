@@ -15,7 +15,7 @@ from types import TracebackType
 import av
 
 from mtvideo.errors import InputError
-from mtvideo.video._av import check_readable, frame_rotation, upright
+from mtvideo.video._av import check_readable, frame_rotation, open_error, upright
 from mtvideo.video.frame import Frame
 from mtvideo.video.probe import VideoInfo, probe_video
 
@@ -94,7 +94,7 @@ class VideoReader:
         try:
             container = av.open(str(self.path), mode="r")
         except (av.FFmpegError, OSError) as exc:
-            raise InputError(f"not a readable video ({exc})", self.path) from None
+            raise open_error(self.path, exc) from None
         self._container = container
         stream = container.streams.video[0]
         if self._threads:
