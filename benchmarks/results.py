@@ -21,7 +21,9 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import multiprocessing
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -170,21 +172,25 @@ def _ade_fde(predictor, windows: np.ndarray) -> tuple[float, float]:
     return float(err.mean()), float(err[:, -1].mean())
 
 
-def eth_ucy_rows(shipped: Path, steps: int) -> list[dict]:
-    from mtvideo.synth.trajectories import loso_folds, scene_windows
-
-    mt = _load(shipped)
-    rows = []
-    for held, train, test in loso_folds(SHARED / "eth_ucy"):
-        row = {"scene": held, "windows": len(test)}
+def _fold_row(fold, shipped: Path, steps: int) -> dict:
+    """One leave-one-scene-out fold (runs in a worker process, one torch thread)."""
+    torch.set_num_threads(1)
+    held, train, test = fold
+    row = {"scene": held, "windows": len(test)}
+    if steps > 0:  # a fresh predictor per fold: about 0.5 s a step on one CPU core
         row["MT predictor (LOSO)"] = _ade_fde(_train_predictor(train, steps), test)
-        row["constant velocity"] = _ade_fde(_rule_predictor("cv").eval(), test)
-        row["Kalman"] = _ade_fde(_rule_predictor("kalman").eval(), test)
-        if held in ("eth", "hotel"):  # never seen by the shipped model (test split)
-            row["shipped MT predictor"] = _ade_fde(mt.predictor.eval(), test)
-        rows.append(row)
-    del scene_windows
-    return rows
+    row["constant velocity"] = _ade_fde(_rule_predictor("cv").eval(), test)
+    row["Kalman"] = _ade_fde(_rule_predictor("kalman").eval(), test)
+    if held in ("eth", "hotel"):  # never seen by the shipped model (test split)
+        row["shipped MT predictor"] = _ade_fde(_load(shipped).predictor.eval(), test)
+    return row
+
+
+def eth_ucy_rows(shipped: Path, steps: int, pool) -> list:
+    """Futures of the four folds' rows, computed in ``pool`` while the caller does other work."""
+    from mtvideo.synth.trajectories import loso_folds
+
+    return [pool.submit(_fold_row, fold, shipped, steps) for fold in loso_folds(SHARED / "eth_ucy")]
 
 
 def kitti_rows(shipped: Path) -> dict:
@@ -264,7 +270,9 @@ def markdown(rows, fusion, eth, kitti, meta) -> str:
     lines += [
         "",
         "**2. ETH/UCY from true positions**, leave one scene out, obs 4 / pred 6 at 2 Hz, "
-        "ADE/FDE (m).",
+        "ADE/FDE (m). The shipped predictor never saw eth and hotel (the test split); univ was",
+        "in its training split and zara1 in its validation split, so only the rule predictors and",
+        "a fresh per-fold MT predictor (`--eth-steps`; – when not run) are scored there.",
         "",
         "| held-out scene | windows | MT predictor (LOSO) | constant velocity | Kalman "
         "| shipped MT predictor |",
@@ -313,13 +321,19 @@ def main() -> None:
     parser.add_argument("--runs", type=Path, required=True, help="folder of the trained runs")
     parser.add_argument("--shipped", type=Path,
                         default=REPO / "mtvideo" / "weights" / "monotransmotion.pt")  # fmt: skip
-    parser.add_argument("--eth-steps", type=int, default=3000, help="LOSO predictor steps")
+    parser.add_argument("--eth-steps", type=int, default=2000,
+                        help="steps of a fresh MT predictor per fold (0: skip)")  # fmt: skip
+    parser.add_argument("--workers", type=int, default=2, help="processes for the LOSO folds")
     parser.add_argument("--no-write", action="store_true", help="only print")
     args = parser.parse_args()
     t0 = time.perf_counter()
-    rows, fusion = synthetic_rows(args.data, args.runs, args.shipped)
-    eth = eth_ucy_rows(args.shipped, args.eth_steps)
-    kitti = kitti_rows(args.shipped)
+    torch.set_num_threads(1)  # one thread per process: OpenMP threads stall on a busy machine
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=args.workers, mp_context=ctx) as pool:
+        futures = eth_ucy_rows(args.shipped, args.eth_steps, pool)
+        rows, fusion = synthetic_rows(args.data, args.runs, args.shipped)
+        kitti = kitti_rows(args.shipped)
+        eth = [f.result() for f in futures]
     meta = f"data {args.data.name}, {time.perf_counter() - t0:.0f} s"
     md = markdown(rows, fusion, eth, kitti, meta)
     print(md)

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Train the shipped MonoTransmotion checkpoint and every model of the results table, from scratch,
-# on this machine's CPU (about 1.5 hours on 2 cores), then store the weights and rebuild the table.
+# on this machine's CPU (1 h 40 min on 2 cores here), then store the weights and rebuild the table.
 #
 #   scripts/train_default.sh [RUNS_DIR]      # default: runs/train (git-ignored)
 #
@@ -49,4 +49,4 @@ wait
     --epochs "$LT_EPOCHS" --batch-size 32 --lambda-dir "$LAMBDA_DIR" > "$runs/LT_from_L.log" 2>&1 &
 wait
 "$bin/python" "$root/scripts/ship_model.py" "$runs/LT.pt"
-"$bin/python" "$root/benchmarks/results.py" --data "$data" --runs "$runs"
+"$bin/python" "$root/benchmarks/results.py" --data "$data" --runs "$runs" --eth-steps "${ETH_STEPS:-0}"
