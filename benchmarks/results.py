@@ -227,6 +227,14 @@ def _fmt(v, digits: int = 3) -> str:
     return "–" if bad else f"{v:.{digits}f}"
 
 
+def _bin_table(first: list[str], rows: list[tuple[list[str], dict]], bins) -> list[str]:
+    """A markdown table: the ``first`` columns, then one column per distance bin."""
+    lines = ["| " + " | ".join([*first, *bins]) + " |", "|" + "---|" * (len(first) + len(bins))]
+    for cells, values in rows:
+        lines.append("| " + " | ".join([*cells, *(_fmt(values[b]) for b in bins)]) + " |")
+    return lines
+
+
 def markdown(rows, fusion, eth, kitti, meta) -> str:
     bins = ("0-10 m", "10-20 m", "20-30 m", ">30 m")
     lines = [
@@ -256,17 +264,11 @@ def markdown(rows, fusion, eth, kitti, meta) -> str:
         f"Camera-aware ground fusion (shipped localizer, {fusion['sequences']} fully detected "
         "test sequences), localization ADE:",
         "",
-        "| fusion | overall | " + " | ".join(bins) + " |",
-        "|---|---|" + "---|" * len(bins),
     ]
-    for key, label in (
-        ("off", "learned distance only"),
-        ("on", "fused with the feet on the ground"),
-    ):
-        f = fusion[key]
-        lines.append(
-            f"| {label} | {_fmt(f['overall'])} | " + " | ".join(_fmt(f[b]) for b in bins) + " |"
-        )
+    labels = (("off", "learned distance only"), ("on", "fused with the feet on the ground"))
+    lines += _bin_table(["fusion", "overall"],
+                        [([label, _fmt(fusion[k]["overall"])], fusion[k]) for k, label in labels],
+                        bins)  # fmt: skip
     lines += [
         "",
         "**2. ETH/UCY from true positions**, leave one scene out, obs 4 / pred 6 at 2 Hz, "
@@ -288,13 +290,11 @@ def markdown(rows, fusion, eth, kitti, meta) -> str:
         f"**3. Real OpenPifpaf keypoints on KITTI** ({kitti['instances']} instances of "
         "`train.json`, never trained on): mean |r̂ − r| (m).",
         "",
-        "| method | mean | median | " + " | ".join(bins) + " |",
-        "|---|---|---|" + "---|" * len(bins),
     ]
-    for key in ("shipped localizer", "height prior"):
-        k = kitti[key]
-        lines.append(f"| {key} | {_fmt(k['overall'])} | {_fmt(k['median'])} | "
-                     + " | ".join(_fmt(k[b]) for b in bins) + " |")  # fmt: skip
+    lines += _bin_table(["method", "mean", "median"],
+                        [([key, _fmt(kitti[key]["overall"]), _fmt(kitti[key]["median"])],
+                          kitti[key]) for key in ("shipped localizer", "height prior")],
+                        bins)  # fmt: skip
     return "\n".join(lines) + "\n"
 
 
