@@ -1,6 +1,7 @@
 """The results table of the shipped model, every row computed here from checkpoints and data.
 
-    python benchmarks/results.py --data runs/train/synth --runs runs/train [--quick]
+    python benchmarks/results.py --data runs/train/synth --runs runs/train [--eth-steps 1500]
+    python benchmarks/results.py --render     # only rewrite the documents from docs/results.json
 
 1. Held-out synthetic test split: localization ADE and prediction ADE/FDE (m) for the rows of the
    paper's tables 1-4 (MonoLoco-style single frame, MT without L_dir, MT; training orders L→T,
@@ -136,12 +137,16 @@ def ground_fusion_rows(mt, data) -> dict:
 
 
 def _train_predictor(train: np.ndarray, steps: int, seed: int = 0):
-    """A fresh MT predictor trained on true-position windows (N, 10, 2), relative to step 4."""
+    """A fresh MT predictor trained on true-position windows (N, 10, 2), relative to step 4.
+
+    The released architecture with the residual output (corrections to constant velocity), a
+    fixed number of steps and no model selection: the held-out scene is only ever tested on.
+    """
     from mtvideo.model.checkpoint import make_module
     from mtvideo.model.losses import trajectory_loss
 
     torch.manual_seed(seed)
-    pred = make_module("predictor", "transformer", None)
+    pred = make_module("predictor", "transformer", {"residual": "cv"})
     opt = torch.optim.Adam(pred.parameters(), lr=1e-4)
     x = torch.as_tensor(train, dtype=torch.float32)
     g = torch.Generator().manual_seed(seed)
@@ -177,7 +182,7 @@ def _fold_row(fold, shipped: Path, steps: int) -> dict:
     torch.set_num_threads(1)
     held, train, test = fold
     row = {"scene": held, "windows": len(test)}
-    if steps > 0:  # a fresh predictor per fold: about 0.5 s a step on one CPU core
+    if steps > 0:  # a fresh predictor per fold: about 0.4 s a step on one CPU core
         row["MT predictor (LOSO)"] = _ade_fde(_train_predictor(train, steps), test)
     row["constant velocity"] = _ade_fde(_rule_predictor("cv").eval(), test)
     row["Kalman"] = _ade_fde(_rule_predictor("kalman").eval(), test)
@@ -235,7 +240,7 @@ def _bin_table(first: list[str], rows: list[tuple[list[str], dict]], bins) -> li
     return lines
 
 
-def markdown(rows, fusion, eth, kitti, meta) -> str:
+def markdown(rows, fusion, eth, kitti, meta, eth_steps: int) -> str:
     bins = ("0-10 m", "10-20 m", "20-30 m", ">30 m")
     lines = [
         f"Produced by `python benchmarks/results.py` ({meta}).",
@@ -272,19 +277,29 @@ def markdown(rows, fusion, eth, kitti, meta) -> str:
     lines += [
         "",
         "**2. ETH/UCY from true positions**, leave one scene out, obs 4 / pred 6 at 2 Hz, "
-        "ADE/FDE (m). The shipped predictor never saw eth and hotel (the test split); univ was",
-        "in its training split and zara1 in its validation split, so only the rule predictors and",
-        "a fresh per-fold MT predictor (`--eth-steps`; – when not run) are scored there.",
+        "ADE/FDE (m). MT predictor (LOSO): the released architecture with the residual output",
+        "(corrections to constant velocity), trained from scratch on the true positions of the "
+        f"other scenes for {eth_steps} steps of 64 windows, without model selection. The shipped",
+        "predictor never saw eth and hotel (the test split); univ was in its training split and "
+        "zara1 in its validation split, so it is scored on eth and hotel only. Why no learned "
+        "predictor beats constant velocity here: `python benchmarks/eth_transfer.py`.",
         "",
         "| held-out scene | windows | MT predictor (LOSO) | constant velocity | Kalman "
         "| shipped MT predictor |",
         "|---|---|---|---|---|---|",
     ]
+    keys = ("MT predictor (LOSO)", "constant velocity", "Kalman", "shipped MT predictor")
     for e in eth:
-        cells = []
-        for key in ("MT predictor (LOSO)", "constant velocity", "Kalman", "shipped MT predictor"):
-            cells.append("/".join(_fmt(v) for v in e[key]) if key in e else "–")
+        cells = ["/".join(_fmt(v) for v in e[key]) if key in e else "–" for key in keys]
         lines.append(f"| {e['scene']} | {e['windows']} | " + " | ".join(cells) + " |")
+    cells = []  # the classic ETH/UCY summary: the unweighted mean over the held-out scenes
+    for key in keys:
+        vals = [e[key] for e in eth if key in e]
+        full = len(vals) == len(eth) and len(eth) > 1
+        means = [_fmt(float(np.mean(v))) for v in zip(*vals, strict=True)] if full else []
+        cells.append("/".join(means) or "–")
+    windows = sum(e["windows"] for e in eth)
+    lines.append(f"| mean of the scenes | {windows} | " + " | ".join(cells) + " |")
     lines += [
         "",
         f"**3. Real OpenPifpaf keypoints on KITTI** ({kitti['instances']} instances of "
@@ -317,15 +332,22 @@ def _replace_block(path: Path, block: str) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--data", type=Path, required=True, help="synthetic dataset folder")
-    parser.add_argument("--runs", type=Path, required=True, help="folder of the trained runs")
+    parser.add_argument("--data", type=Path, help="synthetic dataset folder")
+    parser.add_argument("--runs", type=Path, help="folder of the trained runs")
+    parser.add_argument("--render", action="store_true",
+                        help="only rewrite the documents from docs/results.json")  # fmt: skip
     parser.add_argument("--shipped", type=Path,
                         default=REPO / "mtvideo" / "weights" / "monotransmotion.pt")  # fmt: skip
-    parser.add_argument("--eth-steps", type=int, default=2000,
+    parser.add_argument("--eth-steps", type=int, default=1500,
                         help="steps of a fresh MT predictor per fold (0: skip)")  # fmt: skip
     parser.add_argument("--workers", type=int, default=2, help="processes for the LOSO folds")
     parser.add_argument("--no-write", action="store_true", help="only print")
     args = parser.parse_args()
+    if args.render:
+        render(json.loads((REPO / "docs" / "results.json").read_text(encoding="utf-8")))
+        return
+    if args.data is None or args.runs is None:
+        parser.error("--data and --runs are required (or --render)")
     t0 = time.perf_counter()
     torch.set_num_threads(1)  # one thread per process: OpenMP threads stall on a busy machine
     ctx = multiprocessing.get_context("spawn")
@@ -335,22 +357,36 @@ def main() -> None:
         kitti = kitti_rows(args.shipped)
         eth = [f.result() for f in futures]
     meta = f"data {args.data.name}, {time.perf_counter() - t0:.0f} s"
-    md = markdown(rows, fusion, eth, kitti, meta)
+    synth_meta = json.loads((args.data / "meta.json").read_text(encoding="utf-8"))
+    record = {
+        "data": {k: synth_meta[k] for k in ("n", "seed", "generator_version", "counts")},
+        "synthetic": rows,
+        "ground_fusion": fusion,
+        "eth_ucy": eth,
+        "kitti": kitti,
+        "meta": meta,
+        "eth_steps": args.eth_steps,
+    }
+    if args.no_write:
+        print(_markdown_of(record))
+        return
+    (REPO / "docs").mkdir(exist_ok=True)
+    _write(REPO / "docs" / "results.json", json.dumps(record, indent=2))
+    render(record)
+
+
+def _markdown_of(record: dict) -> str:
+    return markdown(record["synthetic"], record["ground_fusion"], record["eth_ucy"],
+                    record["kitti"], record["meta"], record["eth_steps"])  # fmt: skip
+
+
+def render(record: dict) -> None:
+    """Print the tables and write them to docs/results.md, README.md and the model card."""
+    md = _markdown_of(record)
     print(md)
-    if not args.no_write:
-        (REPO / "docs").mkdir(exist_ok=True)
-        _write(REPO / "docs" / "results.md", "# Results\n\n" + md)
-        synth_meta = json.loads((args.data / "meta.json").read_text(encoding="utf-8"))
-        record = {
-            "data": {k: synth_meta[k] for k in ("n", "seed", "generator_version", "counts")},
-            "synthetic": rows,
-            "ground_fusion": fusion,
-            "eth_ucy": eth,
-            "kitti": kitti,
-        }
-        _write(REPO / "docs" / "results.json", json.dumps(record, indent=2))
-        for doc in (REPO / "README.md", REPO / "docs" / "model_card.md"):
-            _replace_block(doc, md)
+    _write(REPO / "docs" / "results.md", "# Results\n\n" + md)
+    for doc in (REPO / "README.md", REPO / "docs" / "model_card.md"):
+        _replace_block(doc, md)
 
 
 if __name__ == "__main__":

@@ -49,4 +49,4 @@ wait
     --epochs "$LT_EPOCHS" --batch-size 32 --lambda-dir "$LAMBDA_DIR" > "$runs/LT_from_L.log" 2>&1 &
 wait
 "$bin/python" "$root/scripts/ship_model.py" "$runs/LT.pt"
-"$bin/python" "$root/benchmarks/results.py" --data "$data" --runs "$runs" --eth-steps "${ETH_STEPS:-0}"
+"$bin/python" "$root/benchmarks/results.py" --data "$data" --runs "$runs" --eth-steps "${ETH_STEPS:-1500}"

@@ -176,3 +176,23 @@ def test_bf16_inference_is_close_to_fp32(localizer):
     np.testing.assert_allclose(out.xyz_cam, ref.xyz_cam, atol=0.05, rtol=0.05)
     # world coordinates far from the origin keep their precision (anchoring is float32)
     np.testing.assert_allclose(mt.predict(obs), ref_pred, atol=0.05)
+
+
+def test_residual_predictor_starts_at_constant_velocity_and_learns():
+    with pytest.raises(ValueError, match="residual"):
+        PredictorConfig(residual="linear")
+    cfg = PredictorConfig(**{**SMALL_PRED.to_dict(), "residual": "cv"})
+    torch.manual_seed(0)
+    pred = Predictor(cfg).eval()
+    obs = torch.randn(5, 4, 2)
+    obs = obs - obs[:, -1:]
+    # a fresh residual predictor is exactly constant velocity (its output layer starts at zero)
+    assert torch.allclose(pred(obs), ConstantVelocity()(obs), atol=1e-6)
+    # ... and its corrections train: one step on a curving target moves it off the straight line
+    pred.train()
+    target = ConstantVelocity()(obs) + torch.tensor([0.0, 0.3])
+    loss = trajectory_loss(pred(obs), target)
+    loss.backward()
+    assert pred.out.weight.grad.abs().sum() > 0
+    # the plain (released) predictor is not tied to constant velocity
+    assert not torch.allclose(Predictor(SMALL_PRED).eval()(obs), ConstantVelocity()(obs))

@@ -116,3 +116,18 @@ def test_evaluate_reproduces_the_synthetic_row(tmp_path):
         assert got["overall"][key] == pytest.approx(row["overall"][key], rel=1e-4), key
     for name, m in row["bins"].items():
         assert got["bins"][name]["loc_ade"] == pytest.approx(m["loc_ade"], rel=1e-4, nan_ok=True)
+
+
+def test_published_tables_match_results_json():
+    """README, model card and docs/results.md carry exactly the tables of docs/results.json."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("results", REPO / "benchmarks" / "results.py")
+    results = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(results)
+    md = results._markdown_of(RESULTS)
+    assert "| mean of the scenes |" in md
+    for doc in ("README.md", "docs/model_card.md", "docs/results.md"):
+        assert md in (REPO / doc).read_text(encoding="utf-8"), doc
+    # the MT predictor of every fold was trained and scored (not skipped)
+    assert all(len(row["MT predictor (LOSO)"]) == 2 for row in RESULTS["eth_ucy"])

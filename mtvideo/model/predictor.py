@@ -6,6 +6,11 @@ is added on the even channels and a learned agent embedding (64) on the odd chan
 released code. A "local" encoder (6 layers) and a "global" encoder (4 layers), each post-LN,
 d 128, 4 heads, feed-forward 512, with residuals, then Linear(128->2) per token; the outputs at
 the future slots are the predicted offsets from the last observed position.
+
+With ``residual="cv"`` (our recipe; the released model has none) the outputs are corrections to
+the constant-velocity extrapolation of the last observed step, and the output layer starts at
+zero: training begins at the strongest simple baseline instead of at "stand still", and the
+network spends its capacity on how people deviate from a straight line.
 """
 
 from __future__ import annotations
@@ -16,6 +21,8 @@ import torch
 from torch import nn
 
 from mtvideo.model.localizer import TimeEmbedding, encoder
+
+RESIDUALS = ("none", "cv")
 
 
 @dataclass(frozen=True)
@@ -30,6 +37,11 @@ class PredictorConfig:
     n_global_layers: int = 4
     dim_feedforward: int = 512
     dropout: float = 0.1
+    residual: str = "none"  # "cv": outputs correct a constant-velocity extrapolation
+
+    def __post_init__(self) -> None:
+        if self.residual not in RESIDUALS:
+            raise ValueError(f"residual must be one of {RESIDUALS}, got {self.residual!r}")
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -55,6 +67,9 @@ class Predictor(nn.Module):
             c.d_model, c.n_heads, c.n_global_layers, c.dim_feedforward, c.dropout
         )
         self.out = nn.Linear(c.d_model, 2)
+        if c.residual == "cv":
+            nn.init.zeros_(self.out.weight)
+            nn.init.zeros_(self.out.bias)
 
     def forward(self, obs_rel: torch.Tensor) -> torch.Tensor:
         c = self.config
@@ -70,4 +85,9 @@ class Predictor(nn.Module):
         h = self.dropout(h + pos)
         h = self.local_encoder(h) + h
         h = self.global_encoder(h) + h
-        return self.out(h[:, c.obs_len :].to(self.out.weight.dtype))
+        out = self.out(h[:, c.obs_len :].to(self.out.weight.dtype))
+        if c.residual == "cv":
+            step = (obs_rel[:, -1] - obs_rel[:, -2]).to(out.dtype)
+            k = torch.arange(1, c.pred_len + 1, dtype=out.dtype, device=out.device)
+            out = out + obs_rel[:, -1:].to(out.dtype) + step[:, None] * k[None, :, None]
+        return out
