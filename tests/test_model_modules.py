@@ -196,3 +196,23 @@ def test_residual_predictor_starts_at_constant_velocity_and_learns():
     assert pred.out.weight.grad.abs().sum() > 0
     # the plain (released) predictor is not tied to constant velocity
     assert not torch.allclose(Predictor(SMALL_PRED).eval()(obs), ConstantVelocity()(obs))
+
+
+def test_inference_runs_in_eval_mode_and_restores_the_callers_modes():
+    torch.manual_seed(0)
+    mt = build_model(localizer_config=SMALL_LOC, predictor_config=SMALL_PRED)
+    data = make_toy_dataset(4, seed=3)
+    kps, K = data.keypoints[:, :4], data.K
+    mt.eval()
+    ref_loc = mt.localize(kps, K).distance_m
+    ref_pred = mt.predict(np.cumsum(np.ones((4, 4, 2), np.float32), axis=1))
+    mt.train()
+    mt.localizer.encoder.layers[0].eval()  # a mixed state must come back exactly as it was
+    before = {name: m.training for name, m in mt.named_modules()}
+    # dropout is off inside the calls: the same numbers as in eval mode, twice
+    for _ in range(2):
+        np.testing.assert_array_equal(mt.localize(kps, K).distance_m, ref_loc)
+        np.testing.assert_array_equal(
+            mt.predict(np.cumsum(np.ones((4, 4, 2), np.float32), axis=1)), ref_pred
+        )
+    assert {name: m.training for name, m in mt.named_modules()} == before

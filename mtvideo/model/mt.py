@@ -52,12 +52,19 @@ class Localization:
 
 @contextlib.contextmanager
 def _eval_mode(module: nn.Module):
-    was = module.training
+    """Inference in eval mode, restoring the caller's modes after. A model that is already in
+    eval mode (the usual case) is left alone: walking ~150 submodules twice per call cost more
+    than the whole forward pass of one track."""
+    training = [m for m in module.modules() if m.training]
+    if not training:
+        yield
+        return
     module.eval()
     try:
         yield
     finally:
-        module.train(was)
+        for m in training:
+            m.training = True
 
 
 def _as_tensor(a, dtype=torch.float32) -> torch.Tensor:
