@@ -91,7 +91,11 @@ def synthetic_rows(data_dir: Path, runs: Path, shipped: Path) -> tuple[list[dict
 
 def ground_fusion_rows(mt, data) -> dict:
     """Localization ADE of the shipped localizer with and without the ground-plane fusion, on the
-    test sequences whose every step is detected (the fusion needs the camera pose)."""
+    test sequences whose every step is detected (the fusion needs the camera pose); and the
+    prediction ADE/FDE of the MT, Kalman and constant-velocity predictors from either input.
+
+    The localizer is causal, so its first 4 steps here are what it gives on the 4 observed steps
+    alone: the predictors see exactly the input ``mtvideo process`` gives them."""
     from mtvideo.model.evaluate import BINS
     from mtvideo.pipeline.fusion import fuse_distance, ground_distance_arrays
 
@@ -103,6 +107,13 @@ def ground_fusion_rows(mt, data) -> dict:
     truth = np.asarray(data.pos_world)[full]
     n, T = kps.shape[:2]
     errs = {"off": [], "on": []}
+    predictors = {
+        "MT predictor": mt.predictor.float().eval(),
+        "Kalman": _rule_predictor("kalman").eval(),
+        "constant velocity": _rule_predictor("cv").eval(),
+    }
+    pred_errs = {key: {name: [] for name in predictors} for key in errs}
+    obs = mt.obs_len
     dists = []
     for start in range(0, n, 1024):
         sl = slice(start, start + 1024)
@@ -124,6 +135,13 @@ def ground_fusion_rows(mt, data) -> dict:
         for key, cam in (("off", xyz), ("on", xyz * scale)):
             world = np.einsum("ntij,ntj->nti", R[sl], cam) + C[sl]
             errs[key].append(np.linalg.norm(world[..., :2] - truth[sl][..., :2], axis=-1))
+            seen = torch.as_tensor(world[:, :obs, :2], dtype=torch.float32)
+            anchor = seen[:, -1:]
+            future = truth[sl][:, obs : obs + mt.pred_len, :2]
+            for name, predictor in predictors.items():
+                with torch.no_grad():
+                    out = (predictor(seen - anchor) + anchor).numpy()
+                pred_errs[key][name].append(np.linalg.norm(out - future, axis=-1))
         dists.append(np.linalg.norm(truth[sl] - C[sl], axis=-1))
     d = np.concatenate(dists).reshape(-1)
     out = {"sequences": int(n)}
@@ -133,6 +151,10 @@ def ground_fusion_rows(mt, data) -> dict:
         for lo, hi, name in BINS:
             sel = (d >= lo) & (d < hi)
             out[key][name] = float(e[sel].mean()) if sel.any() else math.nan
+        out[key]["prediction"] = {}
+        for name, parts in pred_errs[key].items():
+            pe = np.concatenate(parts)
+            out[key]["prediction"][name] = [float(pe.mean()), float(pe[:, -1].mean())]
     return out
 
 
@@ -274,6 +296,19 @@ def markdown(rows, fusion, eth, kitti, meta, eth_steps: int) -> str:
     lines += _bin_table(["fusion", "overall"],
                         [([label, _fmt(fusion[k]["overall"])], fusion[k]) for k, label in labels],
                         bins)  # fmt: skip
+    names = ("MT predictor", "Kalman", "constant velocity")
+    if all("prediction" in fusion[k] for k, _ in labels):
+        lines += [
+            "",
+            "Prediction from the same sequences, 4 observed steps localized with or without the "
+            "fusion, ADE/FDE (m):",
+            "",
+            "| fusion | " + " | ".join(names) + " |",
+            "|---" * (len(names) + 1) + "|",
+        ]
+        for k, label in labels:
+            cells = ["/".join(_fmt(v) for v in fusion[k]["prediction"][n]) for n in names]
+            lines.append(f"| {label} | " + " | ".join(cells) + " |")
     lines += [
         "",
         "**2. ETH/UCY from true positions**, leave one scene out, obs 4 / pred 6 at 2 Hz, "
