@@ -89,6 +89,13 @@ class RuleConfig:
         return asdict(self)
 
 
+def constant_velocity(obs: torch.Tensor, steps: int) -> torch.Tensor:
+    """(B, obs, 2) -> (B, steps, 2): the last observed step repeated ``steps`` times."""
+    v = obs[:, -1] - obs[:, -2]
+    k = torch.arange(1, steps + 1, dtype=obs.dtype, device=obs.device)
+    return obs[:, -1:] + v[:, None] * k[None, :, None]
+
+
 class ConstantVelocity(nn.Module):
     """Extrapolate the last observed step."""
 
@@ -97,9 +104,7 @@ class ConstantVelocity(nn.Module):
         self.config = config or RuleConfig()
 
     def forward(self, obs_rel: torch.Tensor) -> torch.Tensor:
-        v = obs_rel[:, -1] - obs_rel[:, -2]
-        k = torch.arange(1, self.config.pred_len + 1, dtype=obs_rel.dtype, device=obs_rel.device)
-        return obs_rel[:, -1:] + v[:, None] * k[None, :, None]
+        return constant_velocity(obs_rel, self.config.pred_len)
 
 
 class KalmanPredictor(nn.Module):

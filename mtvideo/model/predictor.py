@@ -20,6 +20,7 @@ from dataclasses import asdict, dataclass
 import torch
 from torch import nn
 
+from mtvideo.model.baselines import constant_velocity
 from mtvideo.model.localizer import TimeEmbedding, encoder
 
 RESIDUALS = ("none", "cv")
@@ -87,7 +88,5 @@ class Predictor(nn.Module):
         h = self.global_encoder(h) + h
         out = self.out(h[:, c.obs_len :].to(self.out.weight.dtype))
         if c.residual == "cv":
-            step = (obs_rel[:, -1] - obs_rel[:, -2]).to(out.dtype)
-            k = torch.arange(1, c.pred_len + 1, dtype=out.dtype, device=out.device)
-            out = out + obs_rel[:, -1:].to(out.dtype) + step[:, None] * k[None, :, None]
+            out = out + constant_velocity(obs_rel.to(out.dtype), c.pred_len)
         return out
