@@ -42,8 +42,10 @@ def heading_frame(windows: np.ndarray) -> np.ndarray:
 
 
 def constant_velocity(rel: np.ndarray) -> np.ndarray:
-    step = rel[:, OBS - 1] - rel[:, OBS - 2]
-    return rel[:, OBS - 1 : OBS] + step[:, None] * np.arange(1, PRED + 1)[None, :, None]
+    """The project's constant-velocity baseline on the observed part of (N, 10, 2) windows."""
+    from mtvideo.model.baselines import constant_velocity as extrapolate
+
+    return extrapolate(torch.from_numpy(np.ascontiguousarray(rel[:, :OBS])), PRED).numpy()
 
 
 def ade_fde(pred: np.ndarray, rel: np.ndarray) -> tuple[float, float]:

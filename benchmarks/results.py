@@ -108,7 +108,7 @@ def ground_fusion_rows(mt, data) -> dict:
     n, T = kps.shape[:2]
     errs = {"off": [], "on": []}
     predictors = {
-        "MT predictor": mt.predictor.float().eval(),
+        "MT predictor": mt.predictor.eval(),
         "Kalman": _rule_predictor("kalman").eval(),
         "constant velocity": _rule_predictor("cv").eval(),
     }
