@@ -198,9 +198,11 @@ def test_residual_predictor_starts_at_constant_velocity_and_learns():
     assert not torch.allclose(Predictor(SMALL_PRED).eval()(obs), ConstantVelocity()(obs))
 
 
-def test_inference_runs_in_eval_mode_and_restores_the_callers_modes():
+@pytest.mark.parametrize("lean", [True, False])
+def test_inference_runs_in_eval_mode_and_restores_the_callers_modes(lean):
     torch.manual_seed(0)
     mt = build_model(localizer_config=SMALL_LOC, predictor_config=SMALL_PRED)
+    mt.lean = lean
     data = make_toy_dataset(4, seed=3)
     kps, K = data.keypoints[:, :4], data.K
     mt.eval()

@@ -16,6 +16,7 @@ from torch import nn
 
 from mtvideo.model.baselines import ConstantVelocity, KalmanPredictor, MonoLocoMLP
 from mtvideo.model.geometry import cam_to_world, normalize_keypoints
+from mtvideo.model.lean import engine_for, submodules
 from mtvideo.model.localizer import Localizer, decode
 from mtvideo.model.predictor import Predictor
 
@@ -51,11 +52,11 @@ class Localization:
 
 
 @contextlib.contextmanager
-def _eval_mode(module: nn.Module):
+def _eval_mode(module: nn.Module | None):
     """Inference in eval mode, restoring the caller's modes after. A model that is already in
-    eval mode (the usual case) is left alone: walking ~150 submodules twice per call cost more
-    than the whole forward pass of one track."""
-    training = [m for m in module.modules() if m.training]
+    eval mode (the usual case) is left alone; None (a lean engine, which is eval-mode by
+    construction) needs nothing."""
+    training = [m for m in submodules(module) if m.training] if module is not None else []
     if not training:
         yield
         return
@@ -80,6 +81,19 @@ class MonoTransmotion(nn.Module):
         super().__init__()
         self.localizer = localizer
         self.predictor = predictor
+        #: run inference through :mod:`mtvideo.model.lean` (same results, faster on the CPU);
+        #: False runs the nn.Modules themselves (for comparison)
+        self.lean = True
+
+    def _runner(self, module: nn.Module, inference: bool = False):
+        """What computes ``module``'s forward: its lean engine when nothing needs gradients and
+        eval behaviour is wanted (always so in the inference API, ``inference``), else the
+        module itself."""
+        if self.lean and (inference or (not module.training and not torch.is_grad_enabled())):
+            engine = engine_for(module)
+            if engine is not None:
+                return engine
+        return module
 
     @property
     def localizer_kind(self) -> str:
@@ -108,9 +122,10 @@ class MonoTransmotion(nn.Module):
         return "bf16" if p is not None and p.dtype == torch.bfloat16 else "fp32"
 
     def set_precision(self, precision: str) -> MonoTransmotion:
-        """``"fp32"`` (exact, for training) or ``"bf16"`` (inference only: about 2-3x faster on
-        CPUs with AMX/AVX-512 bf16). In bf16 the last layer of each module and all coordinate
-        arithmetic (anchoring at the last observed position, camera->world) stay float32."""
+        """``"fp32"`` (exact, for training) or ``"bf16"`` (inference only: 1.4-1.8x faster for
+        16-64 tracks on CPUs with AMX, no faster for one). In bf16 the last layer of each module,
+        attention and all coordinate arithmetic (anchoring at the last observed position,
+        camera->world) stay float32."""
         if precision not in ("fp32", "bf16"):
             raise ValueError(f"precision must be 'fp32' or 'bf16', got {precision!r}")
         dtype = torch.bfloat16 if precision == "bf16" else torch.float32
@@ -136,22 +151,24 @@ class MonoTransmotion(nn.Module):
         world = cam_to_world(decode(raw).xyz_cam, R_world_from_cam, cam_center)
         return raw, world
 
-    def predict_relative(self, obs_world_xy: torch.Tensor) -> torch.Tensor:
+    def predict_relative(self, obs_world_xy: torch.Tensor, _predictor=None) -> torch.Tensor:
         """(B, obs, 2) world -> (B, pred, 2) world; relative to the last observed step inside."""
+        predictor = self._runner(self.predictor) if _predictor is None else _predictor
         anchor = obs_world_xy[:, -1:]
-        return self.predictor(obs_world_xy - anchor).to(anchor.dtype) + anchor
+        return predictor(obs_world_xy - anchor).to(anchor.dtype) + anchor
 
-    def localize_raw(self, x: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
+    def localize_raw(self, x: torch.Tensor, valid: torch.Tensor, _localizer=None) -> torch.Tensor:
         """Causal raw outputs for sequences of any length (sliding window past ``seq_len``)."""
         L = self.localizer.config.seq_len
         B, T, _ = x.shape
+        localizer = self._runner(self.localizer) if _localizer is None else _localizer
         if L <= 0 or T <= L:
-            return self.localizer(x, valid)
-        head = self.localizer(x[:, :L], valid[:, :L])
+            return localizer(x, valid)
+        head = localizer(x[:, :L], valid[:, :L])
         # windows ending at t = L..T-1, each of length L; keep each window's last frame
         xw = x.unfold(1, L, 1)[:, 1:].permute(0, 1, 3, 2).reshape(-1, L, x.shape[-1])
         vw = valid.unfold(1, L, 1)[:, 1:].reshape(-1, L)
-        tail = self.localizer(xw, vw)[:, -1].reshape(B, T - L, -1)
+        tail = localizer(xw, vw)[:, -1].reshape(B, T - L, -1)
         return torch.cat([head, tail], 1)
 
     # -- inference API ------------------------------------------------------------------------
@@ -174,10 +191,11 @@ class MonoTransmotion(nn.Module):
             n = _as_tensor(lengths, torch.int64).reshape(B)
             valid = torch.arange(T)[None] < n[:, None]
         dev = self.device
-        with torch.inference_mode(), _eval_mode(self):
+        run = self._runner(self.localizer, inference=True)
+        with torch.inference_mode(), _eval_mode(run if run is self.localizer else None):
             kps = torch.nan_to_num(kps) * valid[..., None, None]
             x = self.inputs(kps.to(dev), Kt.to(dev))
-            d = decode(self.localize_raw(x, valid.to(dev)))
+            d = decode(self.localize_raw(x, valid.to(dev), run))
             nan = torch.tensor(float("nan"))
 
             def out(t: torch.Tensor) -> np.ndarray:
@@ -200,8 +218,9 @@ class MonoTransmotion(nn.Module):
             raise ValueError(
                 f"obs_world_xy must have shape (B, {self.obs_len}, 2), got {tuple(obs.shape)}"
             )
-        with torch.inference_mode(), _eval_mode(self):
-            return self.predict_relative(obs.to(self.device)).float().cpu().numpy()
+        run = self._runner(self.predictor, inference=True)
+        with torch.inference_mode(), _eval_mode(run if run is self.predictor else None):
+            return self.predict_relative(obs.to(self.device), run).float().cpu().numpy()
 
 
 def build_model(
