@@ -63,3 +63,43 @@ def test_stage_t_freezes_and_stage_lt_moves_the_localizer():
             k for k, v in model.localizer.state_dict().items() if not torch.equal(before[k], v)
         ]
         assert "embed.weight" in moved
+
+
+def test_clean_fraction_feeds_true_tracks_to_the_predictor():
+    from mtvideo.model.losses import trajectory_loss
+    from mtvideo.model.train import _traj_loss
+
+    torch.manual_seed(0)
+    pred_cfg = {"d_model": 16, "n_heads": 2, "n_local_layers": 1, "n_global_layers": 1,
+                "dim_feedforward": 32}  # fmt: skip
+    model = build_model(predictor_config=pred_cfg).eval()
+    p = prepare(make_toy_dataset(8, seed=6))
+    _, det, tgt = p.batch(torch.arange(8))
+    truth = tgt.pos_world
+    estimate = 1.5 * truth + torch.tensor([7.0, -3.0, 0.0])  # a localizer that is far off
+    obs, pred = model.obs_len, model.pred_len
+    mask = tgt.has_truth[:, obs : obs + pred]
+    with torch.no_grad():
+        on_truth = trajectory_loss(
+            model.predict_relative(truth[:, :obs, :2]), truth[:, obs : obs + pred, :2], mask
+        )
+        all_clean = torch.ones(8, dtype=torch.bool)
+        got = _traj_loss(model, estimate, tgt, det, obs, pred, "estimated", all_clean)
+        torch.testing.assert_close(got, on_truth)
+        # no clean rows: the estimate is the input and (stage T) its own future the target
+        est = _traj_loss(model, estimate, tgt, det, obs, pred, "estimated", None)
+        vs_truth = _traj_loss(model, estimate, tgt, det, obs, pred, "truth", None)
+        assert not torch.isclose(est, on_truth) and vs_truth > on_truth + 1.0
+        half = torch.arange(8) % 2 == 0
+        mixed = _traj_loss(model, estimate, tgt, det, obs, pred, "truth", half)
+        assert on_truth < mixed < vs_truth
+    # in training, clean_fraction changes what the predictor learns from
+    train_data, val_data = make_toy_dataset(64, seed=4), make_toy_dataset(16, seed=5)
+    states = []
+    for fraction in (0.0, 0.5):
+        m = build_model(predictor_config=pred_cfg)
+        m.load_state_dict(model.state_dict())
+        settings = TrainSettings(epochs=1, batch_size=16, clean_fraction=fraction)
+        train(m, "predictor", train_data, val_data, settings)
+        states.append(m.predictor.state_dict()["out.weight"].clone())
+    assert not torch.equal(states[0], states[1])

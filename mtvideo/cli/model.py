@@ -197,6 +197,12 @@ def train_predictor(
     batch_size: Annotated[int, typer.Option(min=1)] = _T.batch_size,
     lr: Annotated[float, typer.Option(help="Adam learning rate.")] = _T.lr,
     target: Annotated[Target, typer.Option(help="Future the predictor learns.")] = _T_TARGET,
+    clean_fraction: Annotated[
+        float,
+        typer.Option(
+            min=0.0, max=1.0, help="Share of each batch fed the true observed track instead."
+        ),
+    ] = 0.0,
     max_grad_norm: Annotated[float, typer.Option()] = _T.max_grad_norm,
     seed: Annotated[int, typer.Option()] = _T.seed,
     overwrite: OverOpt = False,
@@ -210,6 +216,7 @@ def train_predictor(
         batch_size=batch_size,
         lr=lr,
         target=target.value,
+        clean_fraction=clean_fraction,
         max_grad_norm=max_grad_norm,
         seed=seed,
     )
@@ -230,6 +237,12 @@ def train_joint(
     w_loc: Annotated[float, typer.Option(help="Weight of the localization loss.")] = _LT.w_loc,
     w_traj: Annotated[float, typer.Option(help="Weight of the prediction loss.")] = _LT.w_traj,
     lambda_dir: Annotated[float, typer.Option(help="Weight of L_dir.")] = _LT.lambda_dir,
+    clean_fraction: Annotated[
+        float,
+        typer.Option(
+            min=0.0, max=1.0, help="Share of each batch fed the true observed track instead."
+        ),
+    ] = 0.0,
     max_grad_norm: Annotated[float, typer.Option()] = _LT.max_grad_norm,
     seed: Annotated[int, typer.Option()] = _LT.seed,
     overwrite: OverOpt = False,
@@ -248,6 +261,7 @@ def train_joint(
         w_loc=w_loc,
         w_traj=w_traj,
         lambda_dir=lambda_dir,
+        clean_fraction=clean_fraction,
         max_grad_norm=max_grad_norm,
         seed=seed,
     )

@@ -40,6 +40,12 @@ class TrainSettings:
     to reach: ``estimated`` (the localizer's own estimate of the future steps, the paper's choice
     for T) or ``truth`` (the true future, always used in ``joint``, where an estimated target
     would let the localizer make the future easy instead of right).
+
+    ``clean_fraction`` (stages T and LT): the share of each batch whose predictor input is the
+    true observed track instead of the localizer's estimate, with the true future as target
+    (only sequences whose 4 observed steps all have a true position qualify). A predictor that
+    only ever saw estimates learns to distrust the motion it is shown and falls behind on clean
+    tracks; mixing clean tracks in lets it tell the two apart from the input.
     """
 
     epochs: int = 200
@@ -52,6 +58,7 @@ class TrainSettings:
     w_traj: float = 1.0
     max_grad_norm: float = 1.0
     target: str = "estimated"
+    clean_fraction: float = 0.0
     seed: int = 0
 
     def to_dict(self) -> dict:
@@ -137,6 +144,8 @@ def train(
         s = replace(s, target="truth")
     if s.target not in ("estimated", "truth"):
         raise InputError(f"unknown target {s.target!r}; use estimated or truth")
+    if not 0.0 <= s.clean_fraction <= 1.0:
+        raise InputError(f"clean_fraction must be in [0, 1], got {s.clean_fraction}")
     torch.manual_seed(s.seed)
     gen = torch.Generator().manual_seed(s.seed)
     dev = model.device
@@ -190,6 +199,10 @@ def train(
         for b in range(n_batches):
             bi = order[b * s.batch_size : (b + 1) * s.batch_size].to(dev)
             x, det, tgt = ptr.batch(bi)
+            clean = None
+            if stage != "localizer" and s.clean_fraction > 0:
+                draw = torch.rand(len(bi), generator=gen).to(dev) < s.clean_fraction
+                clean = draw & tgt.has_truth[:, :obs].all(1)
             for opt, _ in opts:
                 opt.zero_grad(set_to_none=True)
             if stage == "localizer":
@@ -197,11 +210,11 @@ def train(
                     model.localizer(x, det), tgt, s.lambda_dir, s.min_displacement
                 )
             elif stage == "predictor":
-                loss = _traj_loss(model, frozen_world[bi], tgt, det, obs, pred, s.target)
+                loss = _traj_loss(model, frozen_world[bi], tgt, det, obs, pred, s.target, clean)
             else:
                 raw, world = model.localize_world(x, det, tgt.R_world_from_cam, tgt.cam_center)
                 loss_loc, _, _ = localization_loss(raw, tgt, s.lambda_dir, s.min_displacement)
-                loss_traj = _traj_loss(model, world, tgt, det, obs, pred, "truth")
+                loss_traj = _traj_loss(model, world, tgt, det, obs, pred, "truth", clean)
                 loss = s.w_loc * loss_loc + s.w_traj * loss_traj
             if not torch.isfinite(loss):
                 raise FloatingPointError(f"non-finite loss at epoch {epoch}, batch {b}")
@@ -236,14 +249,24 @@ def train(
     return result
 
 
-def _traj_loss(model, world, tgt, det, obs: int, pred: int, target: str) -> torch.Tensor:
+def _traj_loss(
+    model, world, tgt, det, obs: int, pred: int, target: str, clean: torch.Tensor | None = None
+) -> torch.Tensor:
+    """Prediction loss from estimated world positions; rows in ``clean`` get the true observed
+    track as input and the true future as target instead."""
     xy = world[..., :2]
-    out = model.predict_relative(xy[:, :obs])
+    truth = tgt.valid if tgt.has_truth is None else tgt.has_truth
     if target == "estimated":
         goal = xy[:, obs : obs + pred].detach()
         mask = det[:, obs : obs + pred]
     else:
         goal = tgt.pos_world[:, obs : obs + pred, :2]
-        truth = tgt.valid if tgt.has_truth is None else tgt.has_truth
         mask = truth[:, obs : obs + pred]
+    inputs = xy[:, :obs]
+    if clean is not None and bool(clean.any()):
+        c = clean[:, None, None]
+        inputs = torch.where(c, tgt.pos_world[:, :obs, :2], inputs)
+        goal = torch.where(c, tgt.pos_world[:, obs : obs + pred, :2], goal)
+        mask = torch.where(clean[:, None], truth[:, obs : obs + pred], mask)
+    out = model.predict_relative(inputs)
     return trajectory_loss(out, goal, mask)
