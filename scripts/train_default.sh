@@ -19,6 +19,7 @@ L_EPOCHS=${L_EPOCHS:-4}
 T_EPOCHS=${T_EPOCHS:-6}
 LT_EPOCHS=${LT_EPOCHS:-2}
 LAMBDA_DIR=${LAMBDA_DIR:-0.2}
+CLEAN=${CLEAN:-0.5}  # share of each T / LT batch fed true tracks (the predictor must serve both)
 mt=("$bin/mtvideo" train)
 common=(--data "$data" --seed 1 --overwrite --threads 1)
 
@@ -39,14 +40,16 @@ localizer L_nodir --lambda-dir 0 &
 wait
 # Stage T on the frozen MT localizer, beside the single-frame MonoLoco baseline.
 "${mt[@]}" predictor "${common[@]}" --init "$runs/L_dir.pt" --out "$runs/T.pt" \
-    --epochs "$T_EPOCHS" --batch-size 32 --lr 1e-4 > "$runs/T.log" 2>&1 &
+    --epochs "$T_EPOCHS" --batch-size 32 --lr 1e-4 --clean-fraction "$CLEAN" > "$runs/T.log" 2>&1 &
 localizer L_monoloco --localizer monoloco --lambda-dir 0 &
 wait
 # Stage LT (joint, end to end): from L->T (the shipped model) and from L alone.
 "${mt[@]}" joint "${common[@]}" --init "$runs/T.pt" --out "$runs/LT.pt" \
-    --epochs "$LT_EPOCHS" --batch-size 32 --lambda-dir "$LAMBDA_DIR" > "$runs/LT.log" 2>&1 &
+    --epochs "$LT_EPOCHS" --batch-size 32 --lambda-dir "$LAMBDA_DIR" --clean-fraction "$CLEAN" \
+    > "$runs/LT.log" 2>&1 &
 "${mt[@]}" joint "${common[@]}" --init "$runs/L_dir.pt" --out "$runs/LT_from_L.pt" \
-    --epochs "$LT_EPOCHS" --batch-size 32 --lambda-dir "$LAMBDA_DIR" > "$runs/LT_from_L.log" 2>&1 &
+    --epochs "$LT_EPOCHS" --batch-size 32 --lambda-dir "$LAMBDA_DIR" --clean-fraction "$CLEAN" \
+    > "$runs/LT_from_L.log" 2>&1 &
 wait
 "$bin/python" "$root/scripts/ship_model.py" "$runs/LT.pt"
 "$bin/python" "$root/benchmarks/results.py" --data "$data" --runs "$runs" --eth-steps "${ETH_STEPS:-1500}"
