@@ -18,6 +18,7 @@ parameters' identities, versions and dtypes.
 
 from __future__ import annotations
 
+import functools
 import weakref
 
 import torch
@@ -29,7 +30,8 @@ from mtvideo.model.localizer import Localizer, attention_blocked
 from mtvideo.model.predictor import Predictor
 
 
-def _packing_works() -> bool:
+@functools.cache
+def _can_pack() -> bool:
     """Whether this torch build has the oneDNN linear ops used for packed bfloat16 weights."""
     try:
         w = torch.zeros(8, 8, dtype=torch.bfloat16)
@@ -38,16 +40,6 @@ def _packing_works() -> bool:
     except (AttributeError, RuntimeError, NotImplementedError):
         return False
     return True
-
-
-_PACKING: bool | None = None
-
-
-def _can_pack() -> bool:
-    global _PACKING
-    if _PACKING is None:
-        _PACKING = _packing_works()
-    return _PACKING
 
 
 class _Linear:
@@ -150,14 +142,10 @@ class LeanPredictor:
     """Eval-mode :meth:`Predictor.forward`: relative observed (B, obs, 2) -> (B, pred, 2)."""
 
     def __init__(self, predictor: Predictor) -> None:
-        c = self.config = predictor.config
+        self.config = predictor.config
         self.embed = _Linear.of(predictor.embed)
-        T = c.obs_len + c.pred_len
         with torch.no_grad():
-            pos = torch.zeros(T, c.d_model, dtype=predictor.embed.weight.dtype)
-            pos[:, 0::2] = predictor.time_embedding(T)
-            pos[:, 1::2] = predictor.agent_embedding(1).expand(T, -1)
-        self.pos = pos
+            self.pos = predictor.position_embedding()
         self.local = [_EncoderLayer(layer) for layer in predictor.local_encoder.layers]
         self.global_ = [_EncoderLayer(layer) for layer in predictor.global_encoder.layers]
         self.out = _Linear.of(predictor.out)

@@ -72,6 +72,15 @@ class Predictor(nn.Module):
             nn.init.zeros_(self.out.weight)
             nn.init.zeros_(self.out.bias)
 
+    def position_embedding(self) -> torch.Tensor:
+        """(obs + pred, d_model): time embedding on the even channels, agent on the odd ones."""
+        T = self.config.obs_len + self.config.pred_len
+        w = self.embed.weight
+        pos = torch.zeros(T, self.config.d_model, dtype=w.dtype, device=w.device)
+        pos[:, 0::2] = self.time_embedding(T)
+        pos[:, 1::2] = self.agent_embedding(1).expand(T, -1)
+        return pos
+
     def forward(self, obs_rel: torch.Tensor) -> torch.Tensor:
         c = self.config
         B, n_obs, _ = obs_rel.shape
@@ -79,11 +88,7 @@ class Predictor(nn.Module):
             raise ValueError(f"predictor expects {c.obs_len} observed steps, got {n_obs}")
         tokens = torch.cat([obs_rel, obs_rel[:, -1:].expand(B, c.pred_len, 2)], dim=1)
         h = self.embed(tokens.to(self.embed.weight.dtype))
-        T = c.obs_len + c.pred_len
-        pos = torch.zeros(T, c.d_model, dtype=h.dtype, device=h.device)
-        pos[:, 0::2] = self.time_embedding(T)
-        pos[:, 1::2] = self.agent_embedding(1).expand(T, -1)
-        h = self.dropout(h + pos)
+        h = self.dropout(h + self.position_embedding().to(h.dtype))
         h = self.local_encoder(h) + h
         h = self.global_encoder(h) + h
         out = self.out(h[:, c.obs_len :].to(self.out.weight.dtype))
