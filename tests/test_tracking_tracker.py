@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 
 import numpy as np
@@ -67,6 +68,37 @@ def test_gap_and_max_age(gap, same_id):
     out = run(frames)
     ids = sorted({i for f in out for i in f})
     assert (ids == [1]) == same_id
+
+
+def _stops_behind_an_occluder() -> list[list[np.ndarray]]:
+    """Walks at 6 px a frame, hidden 6 frames, found where it was last seen (it stopped): the
+    prediction has run 36 px ahead of a 40 px wide box, so only OCR's last observation matches."""
+    moving = walk([100, 100, 140, 200], [6, 0, 6, 0], 12)
+    return [[b] for b in moving] + [[]] * 6 + [[moving[-1]]] * 5
+
+
+def test_ocr_switch_recovers_a_stopped_person():
+    with_ocr = run(_stops_behind_an_occluder())
+    without = run(_stops_behind_an_occluder(), dataclasses.replace(OFF, ocr=False))
+    assert {i for f in with_ocr for i in f} == {1}
+    assert {i for f in without for i in f} == {1, 2}  # a new identity after the gap
+
+
+@pytest.mark.parametrize("gap", [3, 12])
+def test_oru_switch_replays_the_gap(gap):
+    moving = walk([100, 100, 140, 200], [6, 0, 6, 0], 12)
+    frames = [[b] for b in moving] + [[]] * gap + [[moving[-1]]]
+    states = {}
+    for oru in (True, False):
+        trk = DeepOCSort(dataclasses.replace(OFF, oru=oru))
+        for boxes in frames:
+            b = np.asarray(boxes, float).reshape(-1, 4)
+            trk.update(b, np.full(len(b), 0.9))
+        assert len(trk.tracks) == 1 and trk.tracks[0].time_since_update == 0
+        states[oru] = trk.tracks[0].kf.x.copy()
+    # the replay of the (motionless) gap slows the track down; a plain update keeps more speed
+    assert 0 < states[True][4] < states[False][4]
+    assert states[True][0] < states[False][0]
 
 
 def test_max_age_seconds():

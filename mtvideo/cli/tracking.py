@@ -54,6 +54,8 @@ def track(
     ),
     delta_t: Annotated[int, typer.Option(help="Frames spanned by OCM's direction.")] = _D.delta_t,
     inertia: Annotated[float, typer.Option(help="Weight of OCM's direction term.")] = _D.inertia,
+    oru: Annotated[bool, typer.Option(help="Re-update a found track (off: ablation).")] = _D.oru,
+    ocr: Annotated[bool, typer.Option(help="Recovery round (off: ablation).")] = _D.ocr,
     w_association_emb: Annotated[float, typer.Option(help="Weight of the appearance cost.")] = (
         _D.w_association_emb
     ),
@@ -82,6 +84,8 @@ def track(
         iou_threshold=iou_threshold,
         delta_t=delta_t,
         inertia=inertia,
+        oru=oru,
+        ocr=ocr,
         appearance=appearance,
         cmc=cmc,
         adaptive_weighting=adaptive_weighting,

@@ -17,7 +17,11 @@ class TrackerConfig:
         min_hits: consecutive matches before a track is output (first output at birth + 3).
         iou_threshold: minimum IoU of an accepted match (quick path: strictly above it).
         delta_t: frames between the observations OCM measures a direction from.
-        inertia: weight of OCM's direction-consistency term.
+        inertia: weight of OCM's direction-consistency term (0 switches OCM off).
+        oru: observation-centric re-update (replay a lost track's gap when it is found again);
+            off only for ablations.
+        ocr: observation-centric recovery (second round against the last observations); off
+            only for ablations.
         appearance: use the appearance cost (only on frames given with ``update``; it fixed
             every swap in synthetic meet-and-turn-back crossings and changed nothing on the
             example clip, see docs/tracking.md).
@@ -39,6 +43,8 @@ class TrackerConfig:
     iou_threshold: float = 0.3
     delta_t: int = 3
     inertia: float = 0.2
+    oru: bool = True
+    ocr: bool = True
     appearance: bool = True
     cmc: bool = True
     adaptive_weighting: bool = True

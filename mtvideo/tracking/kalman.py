@@ -95,9 +95,13 @@ class _Frozen:
 
 
 class BoxKalmanFilter:
-    """The filter of one track. ``x`` (7,) and ``P`` (7, 7) are float64 arrays."""
+    """The filter of one track. ``x`` (7,) and ``P`` (7, 7) are float64 arrays.
 
-    def __init__(self, box: np.ndarray) -> None:
+    ``oru=False`` skips the replay (a found track gets an ordinary update), for ablations.
+    """
+
+    def __init__(self, box: np.ndarray, oru: bool = True) -> None:
+        self.oru = oru
         self.x = np.zeros(DIM_X)
         self.x[:4] = box_to_z(box)
         self.P = P0.copy()
@@ -123,7 +127,7 @@ class BoxKalmanFilter:
             self.missed += 1
             return
         z = np.asarray(z, dtype=np.float64).reshape(DIM_Z)
-        if not self.observed and self._frozen is not None:
+        if self.oru and not self.observed and self._frozen is not None:
             self._replay(z)
         self.observed = True
         self.x, self.P = update_state(self.x, self.P, z)

@@ -24,8 +24,9 @@ class Track:
         uid: int,
         delta_t: int,
         embedding: np.ndarray | None = None,
+        oru: bool = True,
     ) -> None:
-        self.kf = BoxKalmanFilter(box)
+        self.kf = BoxKalmanFilter(box, oru)
         self.uid = uid  # internal, in creation order
         self.public_id: int | None = None  # given when first output
         self.delta_t = delta_t

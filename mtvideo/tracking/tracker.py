@@ -131,7 +131,7 @@ class DeepOCSort:
             self.tracks[trk_i].mark_missed()
         for det_i in unmatched_dets:
             emb = None if det_embs is None else det_embs[det_i]
-            trk = Track(det_boxes[det_i], int(det_i), self._next_uid, cfg.delta_t, emb)
+            trk = Track(det_boxes[det_i], int(det_i), self._next_uid, cfg.delta_t, emb, cfg.oru)
             trk.score = float(det_scores[det_i])
             self.tracks.append(trk)
             self._next_uid += 1
@@ -189,7 +189,7 @@ class DeepOCSort:
         unmatched_dets, unmatched_trks = first.unmatched_dets, first.unmatched_tracks
 
         # OCR: unmatched detections against the unmatched tracks' last observations.
-        if len(unmatched_dets) and len(unmatched_trks):
+        if cfg.ocr and len(unmatched_dets) and len(unmatched_trks):
             iou_left = iou_matrix(det_boxes[unmatched_dets], last_boxes[unmatched_trks])
             iou_left[:, ~has_last[unmatched_trks]] = 0.0
             if iou_left.max() > cfg.iou_threshold:
