@@ -203,7 +203,7 @@ def _frame_columns(frame_index, time_s, tracks, kps_px, traj, with_keypoints) ->
         cols[f"pred{k + 1}_x_m"] = traj["pred"][:, k, 0]
         cols[f"pred{k + 1}_y_m"] = traj["pred"][:, k, 1]
     if with_keypoints:
-        flat = kps_px.reshape(m, -1)
+        flat = kps_px.reshape(m, len(schema.KEYPOINT_COLUMNS))  # m may be 0: an empty frame
         for j, (name, _) in enumerate(schema.KEYPOINT_COLUMNS):
             cols[name] = flat[:, j]
     return cols
