@@ -35,6 +35,7 @@ def test_localizer_learns_well_below_a_trivial_baseline():
     print(
         f"loc ADE: untrained {before:.2f} m, trivial {trivial:.2f} m, trained {after.loc_ade:.2f} m"
     )
+    assert result.best_epoch >= 0
     assert after.loc_ade == result.best_metric  # the kept weights are the best validation epoch
     assert trivial > 5.0
     assert after.loc_ade < 0.4 * trivial
@@ -58,11 +59,10 @@ def test_stage_t_freezes_and_stage_lt_moves_the_localizer():
     assert all(torch.equal(before[k], v) for k, v in model.localizer.state_dict().items())
     settings = TrainSettings(epochs=2, batch_size=16, lr=1e-4, lr_localizer=1e-3)
     result = train(model, "joint", train_data, val_data, settings)
-    if result.best_epoch >= 0:
-        moved = [
-            k for k, v in model.localizer.state_dict().items() if not torch.equal(before[k], v)
-        ]
-        assert "embed.weight" in moved
+    # best_epoch < 0: no epoch gave a finite validation metric and the initial weights came back
+    assert result.best_epoch >= 0, [e.metric for e in result.epochs]
+    moved = [k for k, v in model.localizer.state_dict().items() if not torch.equal(before[k], v)]
+    assert "embed.weight" in moved
 
 
 def test_clean_fraction_feeds_true_tracks_to_the_predictor():

@@ -1,6 +1,7 @@
 """The shipped MonoTransmotion checkpoint: it loads, gives finite and plausible output on real
-OpenPifpaf keypoints (KITTI, never trained on), and ``mtvideo evaluate`` on it reproduces the
-numbers of the results table (``docs/results.json``, written by ``benchmarks/results.py``)."""
+OpenPifpaf keypoints (KITTI, never trained on), and ``mtvideo evaluate`` on it still gives the
+numbers of the results table (``docs/results.json``, written by ``benchmarks/results.py`` from this
+same code: a snapshot that catches unintended drift, not an independent check of correctness)."""
 
 from __future__ import annotations
 
@@ -84,7 +85,9 @@ def test_real_keypoints_give_finite_plausible_distances(kitti):
     assert np.isfinite(future).all() and future[0, -1, 0] > 2.5  # keeps walking forward
 
 
-def test_evaluate_reproduces_the_kitti_row(shared_data, tmp_path):
+def test_kitti_evaluation_matches_results_json_snapshot(shared_data, tmp_path):
+    """Drift snapshot: ``evaluate`` on the KITTI sample gives the row recorded in results.json by
+    the same code (it guards against unintended changes, it does not show the row is right)."""
     out = tmp_path / "kitti.json"
     res = runner.invoke(app, ["evaluate", "--data", str(shared_data / "kitti_pifpaf" /
                                                        "train.json"), "--json", str(out)],
@@ -97,9 +100,11 @@ def test_evaluate_reproduces_the_kitti_row(shared_data, tmp_path):
     assert table["overall"] < RESULTS["kitti"]["height prior"]["overall"]
 
 
-def test_evaluate_reproduces_the_synthetic_row(tmp_path):
-    """Regenerate the synthetic data set bit for bit from its seed, then evaluate the shipped
-    file on its test split: the table's row comes back."""
+def test_synthetic_evaluation_matches_results_json_snapshot(tmp_path):
+    """Drift snapshot: regenerate the synthetic data set bit for bit from its seed and evaluate
+    the shipped file on its test split; the row recorded in results.json by the same code comes
+    back (it guards against unintended changes to the generator, model or metrics, not
+    correctness)."""
     data = RESULTS["data"]
     ds = tmp_path / "synth"
     res = runner.invoke(app, ["synth", "--out", str(ds), "--n", str(data["n"]),

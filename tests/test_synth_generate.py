@@ -154,7 +154,8 @@ def test_refuses_to_overwrite(dataset):
 
 
 def test_reads_back_through_the_model_data_module(dataset):
-    data = pytest.importorskip("mtvideo.model.data")
+    from mtvideo.model import data
+
     for split in ("train", "val", "test"):
         d = data.read_dataset(dataset, split)
         assert len(d) == json.loads((dataset / "meta.json").read_text())["counts"][split]

@@ -112,7 +112,7 @@ def test_appearance_fixes_a_meet_and_turn_back_swap():
 
 
 def test_torchscript_reid_by_path(tmp_path):
-    torch = pytest.importorskip("torch")
+    import torch
 
     class Tiny(torch.nn.Module):
         def forward(self, x: torch.Tensor) -> torch.Tensor:
