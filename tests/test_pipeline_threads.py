@@ -1,0 +1,149 @@
+"""The pipeline's background threads (decode read-ahead, render write-behind): an error in either
+reaches the main loop as itself, the main loop's own error stops both, and no thread is left."""
+
+from __future__ import annotations
+
+import itertools
+import threading
+import time
+from collections.abc import Iterator
+
+import pytest
+
+from mtvideo.pipeline.background import ReadAhead, WriteBehind
+
+
+@pytest.fixture
+def no_thread_left():
+    """Fails the test if a thread it started is still alive 2 s after it ends."""
+    before = set(threading.enumerate())
+    yield
+    deadline = time.monotonic() + 2.0
+    left = [t for t in threading.enumerate() if t not in before]
+    while left and time.monotonic() < deadline:
+        time.sleep(0.01)
+        left = [t for t in left if t.is_alive()]
+    assert not left, [t.name for t in left]
+
+
+def failing_source(n_good: int, error: BaseException) -> Iterator[int]:
+    yield from range(n_good)
+    raise error
+
+
+@pytest.mark.parametrize("n_good", [0, 3, 20])
+def test_read_ahead_hands_the_decoder_error_to_the_consumer(no_thread_left, n_good):
+    error = ValueError(f"corrupt packet after frame {n_good}")
+    decode = ReadAhead(failing_source(n_good, error), depth=4)
+    got = []
+    with pytest.raises(ValueError) as info:
+        for item in decode:
+            got.append(item)
+    assert info.value is error  # the very exception, not a wrapper: same type, message, traceback
+    assert got == list(range(n_good))  # nothing before the failure is lost
+    assert any(c.co_name == "failing_source" for c in _frames(info.value))  # where it arose
+
+
+def test_read_ahead_error_opening_the_source(no_thread_left):
+    class Unopenable:
+        def __iter__(self):
+            raise FileNotFoundError(2, "No such file or directory", "clip.mp4")
+
+    with pytest.raises(FileNotFoundError, match=r"clip\.mp4"):
+        list(ReadAhead(Unopenable()))
+
+
+def test_read_ahead_stops_when_the_main_loop_fails(no_thread_left):
+    produced = itertools.count()
+    decode = ReadAhead((next(produced) for _ in itertools.count()), depth=2)  # never ends
+    with pytest.raises(RuntimeError, match="model failed"):
+        try:
+            for item in decode:
+                if item == 5:
+                    raise RuntimeError("model failed")
+        except BaseException:
+            decode.close()
+            raise
+    made = next(produced)
+    time.sleep(0.3)
+    assert next(produced) == made + 1  # the decoder pulls no more frames after close
+    assert made <= 5 + 2 + 2  # at most the queue's depth ahead (plus the one in hand)
+
+
+@pytest.mark.parametrize("error", [OSError(28, "No space left on device"), KeyboardInterrupt()])
+@pytest.mark.parametrize("fail_at", [0, 3, 39])
+def test_write_behind_hands_the_writer_error_to_the_caller(no_thread_left, error, fail_at):
+    done = []
+
+    def work(item: int) -> None:
+        if item == fail_at:
+            raise error
+        done.append(item)
+
+    render = WriteBehind(work, depth=2)
+    with pytest.raises(type(error)) as info:
+        try:
+            for i in range(40):
+                render.submit(i)
+                time.sleep(0.001)
+            render.finish()
+        except BaseException:
+            render.close()  # as process_video does
+            raise
+    assert info.value is error
+    assert done == list(range(fail_at))  # in order, and nothing written after the failure
+
+
+def test_write_behind_finish_raises_an_error_on_the_last_item(no_thread_left):
+    def work(item: int) -> None:
+        if item == 2:
+            raise ValueError("encoder rejected frame 2")
+
+    render = WriteBehind(work)
+    for i in range(3):
+        render.submit(i)
+    with pytest.raises(ValueError, match="encoder rejected frame 2"):
+        render.finish()
+
+
+def test_write_behind_stops_without_the_rest_when_the_main_loop_fails(no_thread_left):
+    done = []
+
+    def slow(item: int) -> None:
+        time.sleep(0.1)
+        done.append(item)
+
+    render = WriteBehind(slow, depth=8)
+    for i in range(9):  # 0.9 s of work queued
+        render.submit(i)
+    t0 = time.perf_counter()
+    render.close()
+    assert time.perf_counter() - t0 < 0.5  # the item in hand finishes, the queue is dropped
+    assert len(done) <= 2
+
+
+def test_main_loop_error_stops_both_threads(no_thread_left):
+    """The shape of ``process_video``: frames read ahead, drawings written behind, and the
+    per-frame work failing at frame 5."""
+    written = []
+    decode = ReadAhead(iter(range(10_000)), depth=8)
+    render = WriteBehind(lambda item: (time.sleep(0.01), written.append(item)), depth=8)
+    with pytest.raises(RuntimeError, match="frame 5"):
+        try:
+            for frame in decode:
+                if frame == 5:
+                    raise RuntimeError("tracker failed at frame 5")
+                render.submit(frame)
+            render.finish()
+        except BaseException:
+            decode.close()
+            render.close()
+            raise
+    assert written == list(range(len(written))) and len(written) <= 5
+
+
+def _frames(exc: BaseException):
+    tb = exc.__traceback__
+    while tb is not None:
+        yield tb.tb_frame.f_code
+        tb = tb.tb_next
