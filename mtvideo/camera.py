@@ -31,6 +31,19 @@ DEFAULT_HFOV_DEG = 60.0
 DEFAULT_HEIGHT_M = 1.6
 
 
+_FULL_POSE_KEYS = ("R_world_from_cam", "camera_center_world_m")
+_SIMPLE_POSE_KEYS = ("height_m", "pitch_deg", "roll_deg")
+
+
+def check_assumed_camera(hfov_deg: float, height_m: float) -> None:
+    """Refuse ``--hfov``/``--height`` values no camera has, as camera files refuse them (the
+    height is metres above the ground, so <= 0 would put the camera in or under it)."""
+    if not 1.0 < hfov_deg < 179.0:
+        raise InputError(f"--hfov must be between 1 and 179 degrees, got {hfov_deg}")
+    if not (math.isfinite(height_m) and height_m > 0):
+        raise InputError(f"--height must be > 0 (metres above the ground), got {height_m}")
+
+
 def _rotation_level(pitch_deg: float = 0.0, roll_deg: float = 0.0) -> np.ndarray:
     """R_world_from_cam for a camera looking along world +Y, pitched down and rolled.
 
@@ -77,8 +90,7 @@ class Camera:
         height_m: float = DEFAULT_HEIGHT_M,
     ) -> Camera:
         """A level camera at ``height_m`` with square pixels and the given horizontal FOV."""
-        if not 1.0 < hfov_deg < 179.0:
-            raise InputError(f"--hfov must be between 1 and 179 degrees, got {hfov_deg}")
+        check_assumed_camera(hfov_deg, height_m)
         w, h = image_size
         f = (w / 2) / math.tan(math.radians(hfov_deg) / 2)
         K = np.array([[f, 0, w / 2], [0, f, h / 2], [0, 0, 1]], dtype=np.float64)
@@ -127,11 +139,25 @@ class Camera:
                     f"{image_size[0]}x{image_size[1]}",
                     path,
                 )
-        if "R_world_from_cam" in data or "camera_center_world_m" in data:
+        full = [k for k in _FULL_POSE_KEYS if k in data]
+        simple = [k for k in _SIMPLE_POSE_KEYS if k in data]
+        if full and simple:  # one would be silently ignored
+            raise InputError(
+                f"holds both a full pose ({' + '.join(map(repr, full))}) and a simple pose "
+                f"({' + '.join(map(repr, simple))}); keep one of them",
+                path,
+            )
+        if full:
             R = _matrix(data, "R_world_from_cam", (3, 3), path)
             if not np.allclose(R @ R.T, np.eye(3), atol=1e-3) or np.linalg.det(R) < 0:
                 raise InputError("key 'R_world_from_cam' is not a rotation matrix", path)
             C = _matrix(data, "camera_center_world_m", (3,), path)
+            if C[2] <= 0:  # the ground is Z = 0: rays from below it never meet it from above
+                raise InputError(
+                    f"key 'camera_center_world_m' puts the camera at Z = {C[2]:g} m, on or below "
+                    "the ground (world Z is up, the ground is Z = 0; Z must be > 0)",
+                    path,
+                )
         elif "height_m" in data:
             height = _number(data, "height_m", path)
             if height <= 0:

@@ -7,9 +7,11 @@ video it was running, which is reported as failed; a fresh worker takes its plac
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing as mp
 import os
 import queue
+import signal
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
@@ -18,26 +20,46 @@ from mtvideo.batch.job import JobResult
 
 
 def _worker(tasks, results, settings_dict, out_root, settings_sha, versions, threads) -> None:
-    os.environ.setdefault("OMP_NUM_THREADS", str(threads))
-    import torch
+    """Run videos from ``tasks`` until ``None``; Ctrl-C ends it quietly (the parent reports it).
 
-    torch.set_num_threads(threads)
-    from mtvideo.batch.job import run_job
+    The process starts with SIGINT ignored (see :func:`_start_ignoring_sigint`), so Ctrl-C during
+    its imports cannot print a traceback; from here on it raises KeyboardInterrupt again, which
+    lets the running video discard its temporary files before the worker returns.
+    """
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        os.environ.setdefault("OMP_NUM_THREADS", str(threads))
+        import torch
 
-    while True:
-        item = tasks.get()
-        if item is None:
-            return
-        index, job = item
-        last = [0]
+        torch.set_num_threads(threads)
+        from mtvideo.batch.job import run_job
 
-        def progress(done: int, total: int, _index=index, _last=last) -> None:
-            if done - _last[0] >= 5 or done == total:
-                _last[0] = done
-                results.put(("progress", _index, done, total))
+        while True:
+            item = tasks.get()
+            if item is None:
+                return
+            index, job = item
+            last = [0]
 
-        res = run_job(job, settings_dict, out_root, settings_sha, versions, progress)
-        results.put(("done", index, res))
+            def progress(done: int, total: int, _index=index, _last=last) -> None:
+                if done - _last[0] >= 5 or done == total:
+                    _last[0] = done
+                    results.put(("progress", _index, done, total))
+
+            res = run_job(job, settings_dict, out_root, settings_sha, versions, progress)
+            results.put(("done", index, res))
+    except KeyboardInterrupt:
+        return
+
+
+def _start_ignoring_sigint(proc) -> None:
+    """Start ``proc`` with SIGINT ignored: a spawned interpreter keeps an inherited SIG_IGN, so a
+    Ctrl-C that reaches the whole process group while it imports is dropped, not a traceback."""
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        proc.start()
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 class _Slot:
@@ -47,7 +69,7 @@ class _Slot:
         self.tasks = ctx.Queue()
         self.proc = ctx.Process(target=_worker, args=(self.tasks, *args), daemon=True,
                                 name="mtvideo-worker")  # fmt: skip
-        self.proc.start()
+        _start_ignoring_sigint(self.proc)
         self.index: int | None = None
 
     def give(self, index: int, job: VideoJob) -> None:
@@ -57,6 +79,12 @@ class _Slot:
     def stop(self) -> None:
         if self.proc.is_alive():
             self.tasks.put(None)
+
+    def interrupt(self) -> None:
+        """Pass Ctrl-C on (it reaches only this process when sent to its pid alone)."""
+        if self.proc.is_alive() and self.proc.pid is not None:
+            with contextlib.suppress(OSError):
+                os.kill(self.proc.pid, signal.SIGINT)
 
 
 def run_local(
@@ -117,6 +145,10 @@ def run_local(
                     pending.clear()
                 if pending:
                     slots[i].give(*pending.pop())
+    except BaseException:  # Ctrl-C, or the consumer gave up (GeneratorExit): stop the videos now
+        for slot in slots:
+            slot.interrupt()
+        raise
     finally:
         for slot in slots:
             slot.stop()

@@ -52,6 +52,12 @@ def versions_for(settings: ProcessSettings) -> dict:
     return {"mtvideo": __version__, "model_sha256": model_sha, "pose": settings.pose}
 
 
+def check_jobs(jobs: int | None) -> None:
+    """Refuse a worker count that cannot run anything (``None`` means one per core)."""
+    if jobs is not None and jobs < 1:
+        raise InputError(f"--jobs must be at least 1 (or left out for one per core), got {jobs}")
+
+
 def run_batch(
     inputs: list[str | Path],
     out_root: Path,
@@ -74,6 +80,7 @@ def run_batch(
     """
     if executor not in EXECUTORS:
         raise InputError(f"--executor must be one of {', '.join(EXECUTORS)}, got {executor!r}")
+    check_jobs(jobs)
     t0 = time.perf_counter()
     out_root = Path(out_root)
     out_root.mkdir(parents=True, exist_ok=True)

@@ -13,9 +13,14 @@ from mtvideo import __version__
 from mtvideo.cli.console import err_console, print_error
 from mtvideo.errors import MtvideoError
 
+#: exit code of a run stopped by Ctrl-C (128 + SIGINT), as shells report it
+INTERRUPTED_EXIT = 130
+
 
 class _Group(TyperGroup):
-    """Turns an :class:`MtvideoError` from any command into ``error: ...`` and its exit code."""
+    """Turns an :class:`MtvideoError` from any command into ``error: ...`` and its exit code, and
+    Ctrl-C into one ``interrupted`` line and exit 130 (Click would print ``Aborted!`` or nothing).
+    """
 
     def invoke(self, ctx: typer.Context):
         try:
@@ -23,6 +28,9 @@ class _Group(TyperGroup):
         except MtvideoError as exc:
             print_error(exc)
             raise typer.Exit(exc.exit_code) from None
+        except KeyboardInterrupt:
+            err_console.print("interrupted")
+            raise typer.Exit(INTERRUPTED_EXIT) from None
 
 
 app = typer.Typer(
@@ -72,4 +80,4 @@ def main() -> None:
         app()
     except KeyboardInterrupt:
         err_console.print("interrupted")
-        sys.exit(130)
+        sys.exit(INTERRUPTED_EXIT)

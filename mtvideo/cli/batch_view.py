@@ -45,8 +45,12 @@ def run_batch_with_progress(
             frames_done[index] = done
             bar.update(task, fps=rate())
 
-        result = run_batch(inputs, output, settings, jobs, executor, scheduler, force,
-                           on_start, on_result, on_progress)  # fmt: skip
+        try:
+            result = run_batch(inputs, output, settings, jobs, executor, scheduler, force,
+                               on_start, on_result, on_progress)  # fmt: skip
+        except BaseException:
+            bar.live.transient = True  # the error or "interrupted" line is all that stays
+            raise
     table = Table(title=f"mtvideo batch: {len(result.jobs)} videos in {result.seconds:.1f} s",
                   title_justify="left")  # fmt: skip
     for col in ("video", "status", "frames", "people", "seconds", "error"):

@@ -9,7 +9,7 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
-from mtvideo.cli.console import console, progress_bar
+from mtvideo.cli.console import console, err_console, progress_bar
 from mtvideo.errors import MtvideoError
 from mtvideo.pipeline.settings import ProcessSettings
 
@@ -85,6 +85,9 @@ def process(
     file is reported and the others go on; batch_report.csv and all_tracks.* sum it up.
     """
 
+    from mtvideo.batch.run import check_jobs
+
+    check_jobs(jobs)
     settings = ProcessSettings(
         output_dir=output,
         pose=pose,
@@ -113,6 +116,10 @@ def process(
         and not glob.has_magic(str(videos[0]))
         and executor == "local"
     )
+    if executor == "local":  # a Dask cluster's workers may have the GPU this machine lacks
+        from mtvideo.pose.base import resolve_device
+
+        resolve_device(device)  # the check `mtvideo poses` makes, before any model loads
     if single:
         _process_one(videos[0], settings)
         return
@@ -123,7 +130,13 @@ def process(
             raise MtvideoError("processing several inputs needs --output DIR")
     from mtvideo.cli.batch_view import run_batch_with_progress
 
-    code = run_batch_with_progress(videos, output, settings, jobs, executor, scheduler, force)
+    try:
+        code = run_batch_with_progress(videos, output, settings, jobs, executor, scheduler, force)
+    except KeyboardInterrupt:  # complete videos have their manifests: a re-run skips them
+        from mtvideo.cli.app import INTERRUPTED_EXIT
+
+        err_console.print("interrupted, re-run to resume")
+        raise typer.Exit(INTERRUPTED_EXIT) from None
     raise typer.Exit(code)
 
 
@@ -131,15 +144,24 @@ def _process_one(path: Path, settings: ProcessSettings) -> None:
     from mtvideo.pipeline import process_video
 
     results = []
-    with progress_bar("frames  {task.fields[fps]} fps") as bar:
-        task = bar.add_task(path.name, total=None, fps="–")
+    bar = progress_bar("frames  {task.fields[fps]} fps")
+    task = bar.add_task(path.name, total=None, fps="–")
 
-        def on_progress(done: int, total: int) -> None:
-            elapsed = bar.tasks[0].elapsed or 0.0
-            rate = f"{done / elapsed:.1f}" if elapsed > 0 else "–"
-            bar.update(task, completed=done, total=total, fps=rate)
+    def on_progress(done: int, total: int) -> None:
+        if not bar.live.is_started:  # shown from the first frame: a refusal stays one line
+            bar.start()
+        elapsed = bar.tasks[0].elapsed or 0.0
+        rate = f"{done / elapsed:.1f}" if elapsed > 0 else "–"
+        bar.update(task, completed=done, total=total, fps=rate)
 
+    try:
         results.append(process_video(path, settings, None, on_progress))
+    except BaseException:
+        bar.live.transient = True  # the error or "interrupted" line is all that stays
+        raise
+    finally:
+        if bar.live.is_started:
+            bar.stop()
     console.print(_summary_table(results))
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from mtvideo.camera import DEFAULT_HEIGHT_M, DEFAULT_HFOV_DEG
+from mtvideo.camera import DEFAULT_HEIGHT_M, DEFAULT_HFOV_DEG, check_assumed_camera
 from mtvideo.errors import InputError
 
 FORMATS = ("csv", "parquet")
@@ -67,6 +67,12 @@ class ProcessSettings:
         object.__setattr__(self, "formats", formats)
         if not 0.0 <= self.det_thresh < 1.0:
             raise InputError(f"--det-thresh must be in [0, 1), got {self.det_thresh}")
+        if self.camera is None:  # refused here once, not by every video of a batch
+            check_assumed_camera(self.hfov_deg, self.camera_height_m)
+        if (self.fps, self.start_s, self.end_s) != (None, None, None):
+            from mtvideo.video.reader import check_timing  # PyAV: only when there is a window
+
+            check_timing(self.fps, self.start_s, self.end_s)
 
     def as_dict(self) -> dict:
         out = asdict(self)

@@ -7,6 +7,7 @@ are relabelled to be contiguous. No distractor-class preprocessing (MOT15 has no
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -14,6 +15,8 @@ import numpy as np
 
 from mtvideo.errors import InputError, ResourceError
 from mtvideo.tracking.mot_io import MotRows, read_mot
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -108,8 +111,39 @@ def evaluate(gt: MotRows, tracks: MotRows, tracks_path: str | Path = "") -> Trac
     )
 
 
+#: below this share of the ground truth's frames holding tracks, the scores get a warning
+MIN_SHARED_FRAMES = 0.5
+
+
+def shared_frames(gt: MotRows, tracks: MotRows) -> tuple[int, int]:
+    """How many of the ground truth's frames also hold tracks, and how many frames it has."""
+    gt_frames = np.unique(gt.frames)
+    return int(np.isin(gt_frames, tracks.frames).sum()), len(gt_frames)
+
+
 def evaluate_files(tracks_path: str | Path, gt_path: str | Path) -> TrackingScores:
-    """:func:`evaluate` on two MOTChallenge files."""
+    """:func:`evaluate` on two MOTChallenge files.
+
+    Tracks and ground truth of different sequences (or frame numberings) score a meaningless
+    HOTA of 0 or 50, so tracks that share no frame with the ground truth are refused and a small
+    overlap is logged as a warning. An empty tracks file (a tracker that found nobody) is scored.
+    """
     gt = read_mot(gt_path, "ground-truth", ordered=False)
     tracks = read_mot(tracks_path, "tracks", ordered=False, allow_empty=True)
+    shared, total = shared_frames(gt, tracks)
+    if len(tracks) and shared == 0:
+        raise InputError(
+            f"tracks and ground truth {gt_path} share no frame (tracks: frames "
+            f"{tracks.frames.min()}-{tracks.frames.max()}, ground truth: "
+            f"{gt.frames.min()}-{gt.frames.max()}); are they of the same sequence?",
+            tracks_path,
+        )
+    if shared < MIN_SHARED_FRAMES * total:
+        log.warning(
+            "%s: tracks and ground truth share %d of %d frames (the others count as missed); "
+            "are they of the same sequence?",
+            tracks_path,
+            shared,
+            total,
+        )
     return evaluate(gt, tracks, tracks_path)

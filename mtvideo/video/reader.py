@@ -22,6 +22,25 @@ from mtvideo.video.probe import VideoInfo, probe_video
 log = logging.getLogger(__name__)
 
 
+def check_timing(
+    fps: float | None = None, start_s: float | None = None, end_s: float | None = None
+) -> None:
+    """Refuse a frame-rate override or time window that cannot select frames (NaN, infinite,
+    negative, or an end not after the start), naming the option; shared by the reader and the
+    settings of ``process`` so a batch refuses it once instead of failing every video."""
+    if fps is not None and not (math.isfinite(fps) and fps > 0):
+        raise InputError(f"--fps must be a positive number, got {fps}")
+    for name, value in (("--start", start_s), ("--end", end_s)):
+        if value is not None and not math.isfinite(value):
+            raise InputError(f"{name} must be a finite number of seconds, got {value}")
+    if start_s is not None and start_s < 0:
+        raise InputError(f"--start must be >= 0, got {start_s}")
+    if end_s is not None and end_s <= 0:
+        raise InputError(f"--end must be > 0, got {end_s}")
+    if start_s is not None and end_s is not None and end_s <= start_s:
+        raise InputError(f"--end ({end_s}) must be after --start ({start_s})")
+
+
 class VideoReader:
     """Iterate the frames of a video as :class:`Frame` objects (RGB, upright).
 
@@ -45,12 +64,7 @@ class VideoReader:
         threads: bool = True,
     ) -> None:
         self.path = Path(path)
-        if fps is not None and not (math.isfinite(fps) and fps > 0):
-            raise InputError(f"--fps must be a positive number, got {fps}")
-        if start_s is not None and start_s < 0:
-            raise InputError(f"--start must be >= 0, got {start_s}")
-        if start_s is not None and end_s is not None and end_s <= start_s:
-            raise InputError(f"--end ({end_s}) must be after --start ({start_s})")
+        check_timing(fps, start_s, end_s)
         check_readable(self.path)
         self.info: VideoInfo = probe_video(self.path)
         self.fps_override = fps
