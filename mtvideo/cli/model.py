@@ -36,6 +36,11 @@ class PredictorKind(StrEnum):
     kalman = "kalman"
 
 
+class KeypointBackend(StrEnum):
+    openpifpaf = "openpifpaf"
+    yolo = "yolo"
+
+
 class Target(StrEnum):
     estimated = "estimated"
     truth = "truth"
@@ -300,6 +305,30 @@ def results_table(result, title: str) -> Table:
     return table
 
 
+def distance_table(result) -> Table:
+    """Distance camera → person: the localizer by bin, then the height prior rows."""
+    from mtvideo.model.evaluate import PRIOR_HEIGHT_M
+
+    table = Table(
+        title="distance r (camera → person)",
+        caption="cover: share of frames with |Δr| ≤ ln2·b, b the Laplace scale (0.5 = honest); "
+        f"height prior: r = f·{PRIOR_HEIGHT_M} m / keypoint height, × its best single factor "
+        "fitted on these frames",
+    )
+    for col in ("estimate", "distance", "frames", "|Δr| m", "|Δr|/r %", "cover", "factor"):
+        table.add_column(col, justify="right")
+    for name, m in [("all", result.overall), *result.bins.items()]:
+        n = m.loc_frames
+        table.add_row("localizer", name, str(n), _fmt(m.dist_err, n),
+                      _fmt(m.dist_rel_err, n), _fmt(m.dist_coverage, n), "")  # fmt: skip
+    for name, p in result.baselines.items():
+        n = p.get("frames", 0)
+        if n:
+            table.add_row(name, "all", str(n), _fmt(p["dist_err"], n), _fmt(p["dist_rel_err"], n),
+                          "", f"{p['factor']:.3f}")  # fmt: skip
+    return table
+
+
 def evaluate_command(
     data: Annotated[
         Path,
@@ -323,11 +352,25 @@ def evaluate_command(
     json_out: Annotated[
         Path | None, typer.Option("--json", help="Also write the metrics here.")
     ] = None,
+    backend: Annotated[
+        KeypointBackend,
+        typer.Option(
+            help="Pose backend whose keypoint rule to apply: keypoints under its confidence "
+            "threshold are zeroed, as `mtvideo process` does."
+        ),
+    ] = KeypointBackend.openpifpaf,
+    all_keypoints: Annotated[
+        bool,
+        typer.Option(
+            "--all-keypoints", help="Feed every keypoint with confidence > 0 (the old behaviour)."
+        ),
+    ] = False,
     batch_size: Annotated[int, typer.Option(min=1)] = 512,
     device: DevOpt = "cpu",
     threads: ThrOpt = 0,
 ) -> None:
-    """Localization ADE and prediction ADE/FDE, overall and by distance (0-10-20-30 m)."""
+    """Localization ADE, distance error (absolute, relative, uncertainty coverage), the height
+    prior, and prediction ADE/FDE, overall and by distance (0-10-20-30 m)."""
     from mtvideo.model.checkpoint import import_official, load_checkpoint, load_model
     from mtvideo.model.convert import load_data
     from mtvideo.model.evaluate import evaluate
@@ -355,10 +398,15 @@ def evaluate_command(
     if predictor is not PredictorKind.model:
         rule = build_model(predictor=predictor.value).predictor
         mt = MonoTransmotion(mt.localizer, rule).eval()
+    from mtvideo.pipeline.process import MODEL_KP_THRESHOLD
+
     dataset = load_data(data, split)
-    result = evaluate(mt, dataset, batch_size=batch_size)
-    title = f"{data} ({dataset.seq_len}-step sequences, {len(dataset)})"
+    threshold = None if all_keypoints else MODEL_KP_THRESHOLD[backend.value]
+    result = evaluate(mt, dataset, batch_size=batch_size, kp_threshold=threshold)
+    rule = "every keypoint" if threshold is None else f"keypoints ≥ {threshold:g} confidence"
+    title = f"{data} ({dataset.seq_len}-step sequences, {len(dataset)}; {rule})"
     console.print(results_table(result, title))
+    console.print(distance_table(result))
     if untrained and result.overall.pred_sequences:
         err_console.print(f"warning: {untrained}; its prediction numbers are meaningless "
                           "(train stage T, or pass --predictor kalman)")  # fmt: skip
@@ -372,6 +420,7 @@ def evaluate_command(
                     "model": str(model),
                     "split": split,
                     "predictor": predictor.value,
+                    "keypoint_rule": "all" if threshold is None else backend.value,
                     **result.to_dict(),
                 },
                 fh,

@@ -10,13 +10,24 @@
   localizer sees the observed steps only; the predictor's output is compared with the true
   future world XY. The error is absolute (the anchor is the estimated last observed position,
   so the localization error counts): ADE over the future steps, FDE at the last one.
+* ``dist_rel_err`` is the mean |r_hat - r| / r in percent; ``dist_coverage`` the share of frames
+  with |r_hat - r| <= ln 2 · b, b the localizer's Laplace scale (``sigma_m``): 0.5 when b is honest.
+* Keypoint rule: with ``kp_threshold`` the keypoints under that confidence are zeroed first, as
+  ``mtvideo process`` does before localization (``MODEL_KP_THRESHOLD``; 0.15 for OpenPifpaf).
+* Height prior: the pinhole rule r = f_y · 1.7 m / h_px (h_px the vertical extent of the kept
+  keypoints), scored as is and with its best single scale factor fitted on the same frames (the
+  factor minimising the mean |Δr|: a weighted median), on the same frames as the localizer. With
+  a keypoint rule, a second row ("height prior, every keypoint") measures it on every keypoint of
+  confidence > 0 (the rule cuts many people to a few joints, which this prior cannot survive).
 * Bins by the true camera distance (of the frame for localization, of the last observed step
   for prediction): 0-10, 10-20, 20-30, >30 m.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import math
+import warnings
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import torch
@@ -38,6 +49,8 @@ BINS = (
 class Metrics:
     loc_ade: float = float("nan")
     dist_err: float = float("nan")
+    dist_rel_err: float = float("nan")
+    dist_coverage: float = float("nan")
     loc_frames: int = 0
     heading_err: float = float("nan")
     heading_steps: int = 0
@@ -53,12 +66,49 @@ class Metrics:
 class EvalResult:
     overall: Metrics
     bins: dict[str, Metrics] = field(default_factory=dict)
+    #: e.g. "height prior": {"dist_err", "dist_rel_err", "factor", "dist_err_unscaled", ...}
+    baselines: dict[str, dict] = field(default_factory=dict)
+    kp_threshold: float | None = None
 
     def to_dict(self) -> dict:
         return {
             "overall": self.overall.to_dict(),
             "bins": {k: v.to_dict() for k, v in self.bins.items()},
+            "baselines": self.baselines,
+            "kp_threshold": self.kp_threshold,
         }
+
+
+#: the stature the height prior assumes (metres)
+PRIOR_HEIGHT_M = 1.7
+
+
+def apply_keypoint_rule(data: TrajectoryData, threshold: float) -> TrajectoryData:
+    """``data`` with every keypoint under ``threshold`` confidence zeroed (x, y and confidence),
+    exactly as ``mtvideo process`` prepares keypoints for the localizer."""
+    kps = np.array(data.keypoints, dtype=np.float32, copy=True)
+    kps[np.nan_to_num(kps[..., 2], nan=0.0) < threshold] = 0.0
+    return replace(data, keypoints=kps)
+
+
+def height_prior(keypoints: np.ndarray, K: np.ndarray) -> np.ndarray:
+    """r = f_y · 1.7 m / (vertical extent of the keypoints with confidence > 0); NaN if < 2."""
+    vis = keypoints[..., 2] > 0
+    ys = np.where(vis, keypoints[..., 1], np.nan)
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        h_px = np.nanmax(ys, axis=-1) - np.nanmin(ys, axis=-1)
+    h_px = np.where(vis.sum(-1) >= 2, h_px, np.nan)
+    return np.asarray(K)[..., 1, 1] * PRIOR_HEIGHT_M / np.maximum(h_px, 1.0)
+
+
+def best_scale(estimate: np.ndarray, truth: np.ndarray) -> float:
+    """The factor s minimising mean |s·estimate − truth| (estimate > 0): the median of
+    truth/estimate weighted by estimate."""
+    ratio = truth / estimate
+    order = np.argsort(ratio)
+    w = np.cumsum(estimate[order])
+    return float(ratio[order][np.searchsorted(w, 0.5 * w[-1])])
 
 
 def _mean(a: np.ndarray) -> float:
@@ -66,13 +116,16 @@ def _mean(a: np.ndarray) -> float:
 
 
 @torch.no_grad()
-def localize_prepared(model, p: Prepared, batch_size: int = 512, length: int | None = None):
-    """Causal world positions (N, T, 3) and distances (N, T) for a prepared dataset.
+def localize_prepared(
+    model, p: Prepared, batch_size: int = 512, length: int | None = None, with_sigma: bool = False
+):
+    """Causal world positions (N, T, 3) and distances (N, T) for a prepared dataset (and the
+    Laplace scales (N, T) with ``with_sigma``).
 
     ``length`` limits the localizer to the first ``length`` steps (the observation)."""
     was = model.training
     model.eval()
-    worlds, dists = [], []
+    worlds, dists, sigmas = [], [], []
     T = p.x.shape[1] if length is None else length
     for start in range(0, len(p), batch_size):
         idx = slice(start, start + batch_size)
@@ -81,21 +134,26 @@ def localize_prepared(model, p: Prepared, batch_size: int = 512, length: int | N
         d = decode(raw)
         worlds.append(cam_to_world(d.xyz_cam, tgt.R_world_from_cam[:, :T], tgt.cam_center[:, :T]))
         dists.append(d.r)
+        sigmas.append(d.sigma_m)
     model.train(was)
+    if with_sigma:
+        return torch.cat(worlds).cpu(), torch.cat(dists).cpu(), torch.cat(sigmas).cpu()
     return torch.cat(worlds).cpu(), torch.cat(dists).cpu()
 
 
 def localization_errors(model, p: Prepared, batch_size: int = 512):
-    """Per-frame BEV errors, |r_hat - r| and true r of the scored frames (1-D arrays), and the
-    heading errors (degrees) and true r of the scored moving steps."""
-    world, dist = localize_prepared(model, p, batch_size)
+    """Per-frame BEV errors, |r_hat - r| and true r of the scored frames (1-D arrays), the
+    heading errors (degrees) and true r of the scored moving steps, then the scored frames'
+    Laplace scales b and their (sequence, step) mask (N, T)."""
+    world, dist, sigma = localize_prepared(model, p, batch_size, with_sigma=True)
     t = p.targets
     m = t.valid.cpu()
     truth = t.pos_world.cpu()[..., :2]
     bev = torch.linalg.vector_norm(world[..., :2] - truth, dim=-1)
     r = t.r.cpu()
     heading, r_step = heading_errors(world[..., :2], truth, m, r)
-    return bev[m].numpy(), (dist - r).abs()[m].numpy(), r[m].numpy(), heading, r_step
+    derr = (dist - r).abs()[m].numpy()
+    return bev[m].numpy(), derr, r[m].numpy(), heading, r_step, sigma[m].numpy(), m.numpy()
 
 
 def heading_errors(est, truth, valid, r, min_step: float = 0.1):
@@ -140,10 +198,28 @@ def prediction_errors(model, p: Prepared, obs_len: int, pred_len: int, batch_siz
     return ade, fde, r_last
 
 
-def evaluate(model, data: TrajectoryData | Prepared, batch_size: int = 512) -> EvalResult:
-    """All metrics of ``model`` on ``data`` (see the module docstring)."""
+def evaluate(
+    model,
+    data: TrajectoryData | Prepared,
+    batch_size: int = 512,
+    kp_threshold: float | None = None,
+) -> EvalResult:
+    """All metrics of ``model`` on ``data`` (see the module docstring); with ``kp_threshold``
+    (TrajectoryData only) the keypoints go through the pipeline's confidence rule first."""
+    priors: dict[str, np.ndarray] = {}
+    if isinstance(data, TrajectoryData):
+        K = np.asarray(data.K)[:, None]
+        if kp_threshold is not None:
+            every = np.asarray(data.keypoints, np.float64)
+            priors["height prior, every keypoint"] = height_prior(every, K)
+            data = apply_keypoint_rule(data, kp_threshold)
+        priors["height prior"] = height_prior(np.asarray(data.keypoints, np.float64), K)
+    elif kp_threshold is not None:
+        raise ValueError("kp_threshold needs TrajectoryData, not Prepared")
     p = data if isinstance(data, Prepared) else prepare(data, model.localizer.config.zero_missing)
-    bev, derr, r, heading, r_step = localization_errors(model, p, batch_size)
+    bev, derr, r, heading, r_step, b, scored = localization_errors(model, p, batch_size)
+    rel = 100.0 * derr / r
+    covered = derr <= math.log(2.0) * b
     ade, fde, r_last = prediction_errors(model, p, model.obs_len, model.pred_len, batch_size)
 
     def metrics(lm, pm, hm) -> Metrics:
@@ -152,6 +228,8 @@ def evaluate(model, data: TrajectoryData | Prepared, batch_size: int = 512) -> E
         return Metrics(
             loc_ade=_mean(bev[lm]),
             dist_err=_mean(derr[lm]),
+            dist_rel_err=_mean(rel[lm]),
+            dist_coverage=_mean(covered[lm].astype(np.float64)),
             loc_frames=int(lm.sum()),
             heading_err=_mean(heading[hm]),
             heading_steps=int(hm.sum()),
@@ -161,9 +239,30 @@ def evaluate(model, data: TrajectoryData | Prepared, batch_size: int = 512) -> E
         )
 
     every = (np.ones(len(bev), bool), np.ones(len(ade), bool), np.ones(len(heading), bool))
-    result = EvalResult(overall=metrics(*every))
+    result = EvalResult(overall=metrics(*every), kp_threshold=kp_threshold)
+    for name, prior in sorted(priors.items()):
+        result.baselines[name] = _prior_row(prior[scored], r)
     for lo, hi, name in BINS:
         result.bins[name] = metrics(
             (r >= lo) & (r < hi), (r_last >= lo) & (r_last < hi), (r_step >= lo) & (r_step < hi)
         )
     return result
+
+
+def _prior_row(prior: np.ndarray, r: np.ndarray) -> dict:
+    """The height prior on the localizer's frames: as is and with its best single factor."""
+    ok = np.isfinite(prior)
+    if not ok.any():
+        return {"frames": 0}
+    factor = best_scale(prior[ok], r[ok])
+    err = np.abs(factor * prior[ok] - r[ok])
+    raw = prior[ok] - r[ok]
+    return {
+        "frames": int(ok.sum()),
+        "frames_without_keypoints": int((~ok).sum()),
+        "factor": factor,
+        "dist_err": float(err.mean()),
+        "dist_rel_err": float(100.0 * (err / r[ok]).mean()),
+        "dist_err_unscaled": float(np.abs(raw).mean()),
+        "bias_unscaled": float(raw.mean()),
+    }
