@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -59,10 +61,64 @@ def plot_bev(
         ax.grid(True, color="#cccccc", linewidth=0.6)
         ax.set_xlabel("X (m)")
         ax.set_ylabel("Y (m)")
-        ax.set_title(title or "trajectories (bird's-eye view)")
+        text, families = title_font(title or "trajectories (bird's-eye view)")
+        ax.set_title(text, family=families, parse_math=False)  # a "$" in a name is text
         ax.legend(loc="upper right", fontsize=8)
-        fig.tight_layout()
-        with atomic_path(path) as tmp:
-            fig.savefig(tmp, format="png")
+        with warnings.catch_warnings():  # title_font leaves no glyph missing; this is a backstop
+            warnings.filterwarnings(
+                "ignore", message=r"Glyph \d+ .*missing from", category=UserWarning
+            )
+            fig.tight_layout()
+            with atomic_path(path) as tmp:
+                fig.savefig(tmp, format="png")
     finally:
         plt.close(fig)
+
+
+@functools.cache
+def _charmap(font_file: str) -> frozenset[int]:
+    from matplotlib.ft2font import FT2Font
+
+    try:
+        return frozenset(FT2Font(font_file).get_charmap())
+    except (OSError, RuntimeError, ValueError):
+        return frozenset()
+
+
+def title_font(text: str) -> tuple[str, list[str]]:
+    """The title and font families to draw it with, every character shown.
+
+    A file name in a script the default font lacks (CJK, for one) takes an installed font that
+    has the glyphs as fallback; characters no installed font has are written as ``\\uXXXX``
+    escapes, so the name stays readable and matplotlib has no glyph to warn about.
+    """
+    from matplotlib import font_manager, rcParams
+
+    default = font_manager.findfont(font_manager.FontProperties(family=rcParams["font.family"]))
+    families = [font_manager.FontProperties(fname=default).get_name()]
+    covered = set(_charmap(default))
+    missing = {ord(c) for c in text if not c.isspace()} - covered
+    names = sorted({f.name for f in font_manager.fontManager.ttflist} - {families[0]})
+    for name in names:
+        if not missing:
+            break
+        if name.startswith("Last Resort"):  # a box per character: the name would be lost
+            continue
+        try:  # the file matplotlib will take for this family in the title's style
+            font_file = font_manager.findfont(
+                font_manager.FontProperties(family=name), fallback_to_default=False
+            )
+        except ValueError:
+            continue
+        chars = _charmap(font_file)
+        if missing & chars:
+            families.append(name)
+            covered |= chars
+            missing -= chars
+    shown = "".join(c if c.isspace() or ord(c) in covered else _escape(c) for c in text)
+    return shown, families
+
+
+def _escape(char: str) -> str:
+    code = ord(char)
+    return f"\\u{code:04x}" if code <= 0xFFFF else f"\\U{code:08x}"

@@ -63,7 +63,7 @@ def probe_video(path: str | Path) -> VideoInfo:
                 if packet.size == 0 or packet.pts is None:
                     continue
                 if packet.is_corrupt:
-                    raise InputError(f"corrupt packet at pts {packet.pts}", path)
+                    raise _corrupt_packet_error(path, packet, stream, len(pts), declared)
                 pts.append(packet.pts)
         except av.FFmpegError as exc:
             raise InputError(f"damaged or truncated video ({exc})", path) from None
@@ -103,6 +103,20 @@ def probe_video(path: str | Path) -> VideoInfo:
             bit_rate=int(container.bit_rate) if container.bit_rate else None,
             size_bytes=path.stat().st_size,
         )
+
+
+def _corrupt_packet_error(path: Path, packet, stream, good: int, declared: int) -> InputError:
+    """A packet FFmpeg flags as corrupt: "truncated" when it is the one the file's end cuts off
+    (an MP4 with its index first, copied or recorded only in part), else "damaged"."""
+    at = f"{float(packet.pts * stream.time_base):.2f} s"
+    if packet.pos is not None and packet.pos + packet.size >= path.stat().st_size:
+        of = f" of {declared}" if declared else ""
+        return InputError(
+            f"truncated video: the file ends inside frame {good + 1}{of} (at {at}); "
+            "was it cut short while copying or recording?",
+            path,
+        )
+    return InputError(f"damaged video: corrupt data in frame {good + 1} (at {at})", path)
 
 
 def _first_frame_rotation(container: av.container.InputContainer, stream) -> int:
