@@ -6,6 +6,11 @@ height above it. That estimate is precise near the camera and for high cameras, 
 distance as d² / (f·H) (d: ground distance, f: focal length, H: camera height) per pixel of error.
 The network's distance comes with its own Laplace scale b. Both are combined along the network's
 viewing ray by inverse-variance weighting (a Laplace of scale b has variance 2b²).
+
+:func:`ground_position` is the geometric ground localization that replaces that: the whole ground
+position from the feet (ankles at their height above the ground, and the box's bottom edge),
+with a Laplace scale b that grows with distance; :func:`fuse_ground` combines it with the
+network's position. Measured in docs/evaluation.md.
 """
 
 from __future__ import annotations
@@ -97,3 +102,137 @@ def fuse_distance(
         r[ok] = (wn * r_net[ok] + wg * r_ground[ok]) / (wn + wg)
         b[ok] = np.sqrt(1.0 / (wn + wg) / 2.0)
     return r, b
+
+
+# -- ground position from the feet (the whole position, not a distance along another ray) ------
+
+#: height of the ankle keypoints above the ground (metres): the ankle ray meets Z = this
+ANKLE_HEIGHT_M = 0.1
+#: a box whose bottom edge is this close to the lower image edge is cut: its feet are not seen
+BOX_EDGE_MARGIN_PX = 2.0
+#: the feet's vertical pixel error as a fraction of the box height, and the ground-contact
+#: ambiguity (metres, one standard deviation: where between a walker's feet the "position" lies);
+#: fitted on the simulator's detector model so that half of the ankle estimates' errors lie within
+#: b ln 2 (0.50-0.55 in each distance bin 0-10-20-30-40 m; benchmarks/ground.py --synth)
+FEET_ERR_FRAC = 0.035
+CONTACT_STD_M = 0.15
+#: weight of the box's bottom centre (at Z = 0) against the ankles (at Z = ANKLE_HEIGHT_M)
+BOX_WEIGHT = 0.5
+#: a Gaussian along-ray error of standard deviation s has median |e| = 0.674 s; the Laplace scale
+#: whose |e| median (b ln 2) matches it is b = 0.674 / ln 2 · s
+LAPLACE_B_PER_STD = 0.6745 / np.log(2.0)
+
+
+def _rays(camera: Camera, uv_undistorted: np.ndarray) -> np.ndarray:
+    """Unit world rays (N, 3) through already undistorted pixels (N, 2)."""
+    pix = np.concatenate([uv_undistorted, np.ones((len(uv_undistorted), 1))], axis=1)
+    rays = pix @ np.linalg.inv(camera.K).T @ camera.R_world_from_cam.T
+    return rays / np.linalg.norm(rays, axis=1, keepdims=True)
+
+
+def _meet_plane(camera: Camera, rays: np.ndarray, z: float) -> tuple[np.ndarray, np.ndarray]:
+    """Where rays (N, 3) from the camera centre meet the plane Z = z: XY (N, 2), ok (N,)."""
+    height = camera.center_world[2] - z
+    ok = (rays[:, 2] < -1e-4) & (height > 0)
+    t = np.where(ok, height / np.where(ok, -rays[:, 2], 1.0), np.nan)
+    return camera.center_world[:2] + t[:, None] * rays[:, :2], ok
+
+
+def ground_position(
+    camera: Camera,
+    keypoints_px_undistorted: np.ndarray,
+    boxes_px: np.ndarray,
+    pose_std_deg: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each person's ground position from where the feet are seen, its uncertainty, usability.
+
+    Two views of the feet, averaged (``BOX_WEIGHT``): the ankles' (confidence-weighted) midpoint
+    intersected with the plane Z = ``ANKLE_HEIGHT_M``, and the bottom centre of the box
+    intersected with Z = 0.
+
+    Args:
+        camera: a camera with a known pose (world frame Z up, ground Z = 0).
+        keypoints_px_undistorted: (N, 17, 3) undistorted pixels + confidence.
+        boxes_px: (N, 4) x1, y1, x2, y2 in the image's own (distorted) pixels, as the tracker
+            gives them; the bottom centre is undistorted here.
+        pose_std_deg: the uncertainty of the camera's tilt (degrees, one standard deviation),
+            e.g. of a self-calibration or an assumed level camera; 0 for a measured calibration.
+            A ray's elevation error moves the ground point along the ray like a pixel error.
+
+    Returns:
+        xy_world (N, 2), sigma_m (N,) the Laplace scale b of the position's error (its error
+        distance has median b ln 2; see docs/evaluation.md), and usable (N,) False where the feet
+        are not seen (both ankles under ``MIN_ANKLE_CONF``, or the box cut by the lower image
+        edge); xy and sigma are NaN there.
+    """
+    kps = np.asarray(keypoints_px_undistorted, dtype=np.float64).reshape(-1, 17, 3)
+    boxes = np.asarray(boxes_px, dtype=np.float64).reshape(-1, 4)
+    n = len(kps)
+    xy = np.full((n, 2), np.nan)
+    sigma = np.full(n, np.nan)
+    if n == 0:
+        return xy, sigma, np.zeros(0, bool)
+    conf = kps[:, ANKLES, 2]
+    w = np.where(conf >= MIN_ANKLE_CONF, conf, 0.0)
+    ankle_seen = w.sum(axis=1) > 0
+    ankle_uv = (kps[:, ANKLES, :2] * w[..., None]).sum(axis=1) / np.maximum(w.sum(1), 1e-9)[:, None]
+    ankle_xy, ankle_hit = _meet_plane(camera, _rays(camera, ankle_uv), ANKLE_HEIGHT_M)
+    bottom = np.c_[0.5 * (boxes[:, 0] + boxes[:, 2]), boxes[:, 3]]
+    box_xy, box_hit = _meet_plane(camera, _rays(camera, camera.undistort_pixels(bottom)), 0.0)
+    not_cut = np.isfinite(boxes).all(axis=1)
+    if camera.image_size is not None:
+        not_cut &= boxes[:, 3] < camera.image_size[1] - BOX_EDGE_MARGIN_PX
+    usable = ankle_seen & ankle_hit & box_hit & not_cut
+    if not usable.any():
+        return xy, sigma, usable
+    xy[usable] = (1.0 - BOX_WEIGHT) * ankle_xy[usable] + BOX_WEIGHT * box_xy[usable]
+    # along-ray error per pixel of vertical error: (d² + H²) / (f H) at ground distance d
+    height_px = np.maximum(boxes[usable, 3] - boxes[usable, 1], 1.0)
+    err_px = np.maximum(FEET_ERR_FRAC * height_px, ANKLE_ERR_MIN_PX)
+    H = camera.center_world[2]
+    d = np.linalg.norm(xy[usable] - camera.center_world[:2], axis=1)
+    f = 0.5 * (camera.K[0, 0] + camera.K[1, 1])
+    # elevation error of the ray (rad): the two cues' pixel errors taken as independent, so
+    # their weighted mean has sqrt(w_a² + w_b²) of one cue's; a tilt error moves both alike
+    mix = np.hypot(1.0 - BOX_WEIGHT, BOX_WEIGHT)
+    angle = np.hypot(mix * err_px / f, np.radians(pose_std_deg))
+    std = np.hypot(angle * (d**2 + H**2) / H, CONTACT_STD_M)
+    sigma[usable] = LAPLACE_B_PER_STD * std
+    return xy, sigma, usable
+
+
+def fuse_ground(
+    xy_geo: np.ndarray,
+    sigma_geo: np.ndarray,
+    usable: np.ndarray,
+    xy_net: np.ndarray,
+    b_net: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """One ground position (N, 2) and Laplace scale b (N,) from the feet and the network.
+
+    Inverse-variance weighting of the two positions (a Laplace of scale b has variance 2b²);
+    where the feet are not usable, or either input is not finite, the usable one is kept as is.
+    """
+    xy_net = np.asarray(xy_net, dtype=np.float64)
+    b_net = np.asarray(b_net, dtype=np.float64)
+    xy = xy_net.copy()
+    b = b_net.copy()
+    geo_ok = (
+        np.asarray(usable, bool)
+        & np.isfinite(xy_geo).all(axis=-1)
+        & np.isfinite(sigma_geo)
+        & (np.asarray(sigma_geo) > 0)
+    )
+    net_ok = np.isfinite(xy_net).all(axis=-1) & np.isfinite(b_net) & (b_net > 0)
+    only_geo = geo_ok & ~net_ok
+    xy[only_geo] = np.asarray(xy_geo)[only_geo]
+    b[only_geo] = np.asarray(sigma_geo)[only_geo]
+    both = geo_ok & net_ok
+    if both.any():
+        wg = 1.0 / (2.0 * np.square(np.asarray(sigma_geo)[both]))
+        wn = 1.0 / (2.0 * np.square(b_net[both]))
+        xy[both] = (wg[:, None] * np.asarray(xy_geo)[both] + wn[:, None] * xy_net[both]) / (
+            wg + wn
+        )[:, None]
+        b[both] = np.sqrt(1.0 / (wg + wn) / 2.0)
+    return xy, b

@@ -1,0 +1,226 @@
+"""Geometric ground localization on a real ``process`` output, scored against 3D ground truth.
+
+Recomputes each row's ground position from the CSV's own boxes and keypoints with
+:func:`mtvideo.pipeline.fusion.ground_position` (keypoints through the run's confidence rule and
+undistorted, as ``process`` feeds them) and scores, with ``mtvideo evaluate-trajectories``' code:
+
+* ``tool``: the CSV as written;
+* ``ankles`` / ``box`` / ``feet``: the ground position from the ankles at Z = 0.1 m, the box
+  bottom at Z = 0, or their mean (the default); the tool's position where the feet are not usable;
+* ``fused``: the feet fused with the network's own position and ``loc_sigma_m``
+  (:func:`fuse_ground`), read from a second run with ``--no-ground-fusion`` (``--net``), whose
+  rows must be the same (frame, track) rows; without ``--net``, from the tool's CSV itself.
+
+Prediction columns are the tool's; constant velocity and Kalman run on each variant's positions.
+
+    python benchmarks/ground.py OUT/campus_walk.tracks.csv ../shared/data/clips/campus_walk.gt.txt \
+        --camera examples/campus_walk.camera.json [--net NET/campus_walk.tracks.csv] [--json]
+
+The CSV must have the keypoint columns (``mtvideo process ... --keypoints``).
+
+``python benchmarks/ground.py --kitti ../shared/data/kitti_pifpaf/train.json [POSE_STD_DEG]``
+checks the ankle path and its uncertainty on real OpenPifpaf keypoints instead (KITTI's level
+camera 1.65 m above the road; no boxes there, so the ankles alone, with the keypoints' extent as
+the person's height). ``python benchmarks/ground.py --synth`` does the same on the simulator.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from mtvideo.camera import Camera
+from mtvideo.evaluation.gt3d import read_gt3d
+from mtvideo.evaluation.tracks_csv import ToolTracks, read_tracks_csv
+from mtvideo.evaluation.trajectories import evaluate_trajectories
+from mtvideo.pipeline import fusion
+
+
+def feet(rows: ToolTracks, camera: Camera, threshold: float, box_weight: float):
+    """ground_position of every row, with the box weight set to ``box_weight``."""
+    kps = rows.keypoints()
+    if kps is None:
+        sys.exit(f"{rows.path}: no keypoint columns; rerun `mtvideo process` with --keypoints")
+    und = kps.copy()
+    und[..., :2] = camera.undistort_pixels(kps[..., :2])
+    und[~(kps[..., 2] >= threshold)] = 0.0
+    old = fusion.BOX_WEIGHT
+    fusion.BOX_WEIGHT = box_weight
+    try:
+        return fusion.ground_position(camera, und, rows.boxes_xyxy)
+    finally:
+        fusion.BOX_WEIGHT = old
+
+
+def with_positions(rows: ToolTracks, xy: np.ndarray, b: np.ndarray) -> ToolTracks:
+    cols = dict(rows.columns)
+    cols["bev_x_m"], cols["bev_y_m"], cols["loc_sigma_m"] = xy[:, 0], xy[:, 1], b
+    return replace(rows, columns=cols)
+
+
+def kitti(path: Path, pose_std_deg: float = 0.0) -> dict:
+    """BEV error and coverage of the ankle path on KITTI (keypoints through the 0.15 rule)."""
+    from mtvideo.model.convert import from_kitti_json
+
+    try:  # the backend's own threshold (pose.base after the pipeline refactor)
+        from mtvideo.pose.base import model_keypoint_threshold
+
+        threshold = model_keypoint_threshold("openpifpaf")
+    except ImportError:
+        from mtvideo.pipeline.process import MODEL_KP_THRESHOLD
+
+        threshold = MODEL_KP_THRESHOLD["openpifpaf"]
+    data = from_kitti_json(path)
+    kps = np.array(data.keypoints[:, 0], np.float64)
+    kps[kps[..., 2] < threshold] = 0.0
+    truth = np.asarray(data.pos_world)[:, 0, :2]
+    errs, bs = [], []
+    old = fusion.BOX_WEIGHT
+    fusion.BOX_WEIGHT = 0.0
+    try:
+        for i in range(len(kps)):
+            seen = kps[i, :, 2] > 0
+            if seen.sum() < 2:
+                continue
+            u, v = kps[i, seen, 0], kps[i, seen, 1]
+            box = np.array([[u.min(), v.min(), u.max(), v.max()]])
+            cam = Camera(
+                K=np.asarray(data.K[i], np.float64),
+                R_world_from_cam=data.R_world_from_cam[i, 0],
+                center_world=data.cam_center[i, 0],
+            )
+            xy, b, ok = fusion.ground_position(cam, kps[i : i + 1], box, pose_std_deg)
+            if ok[0]:
+                errs.append(float(np.linalg.norm(xy[0] - truth[i])))
+                bs.append(float(b[0]))
+    finally:
+        fusion.BOX_WEIGHT = old
+    e, b = np.asarray(errs), np.asarray(bs)
+    return {
+        "instances": len(kps),
+        "usable": len(e),
+        "bev_median_m": float(np.median(e)),
+        "bev_mean_m": float(e.mean()),
+        "coverage": float(np.mean(e <= np.log(2) * b)),
+        "median_error_over_b": float(np.median(e / b)),
+    }
+
+
+def synth(sequences: int = 1500, seed: int = 0, pose_std_deg: float = 0.0) -> dict:
+    """The ankle path and its uncertainty on the simulator (its detector noise model, cameras
+    1.5-10 m high, people 2-40 m away; the box from the noisy keypoints' extent, so ankles only)."""
+    from mtvideo.synth.generate import SynthSettings, simulate
+
+    rng = np.random.default_rng(seed)
+    a, keep = simulate(rng, sequences, SynthSettings(), None)
+    errs, bs, dists = [], [], []
+    old = fusion.BOX_WEIGHT
+    fusion.BOX_WEIGHT = 0.0
+    try:
+        for i in np.flatnonzero(keep):
+            for t in np.flatnonzero(a["valid"][i]):
+                k = a["keypoints"][i, t].astype(np.float64)[None]
+                seen = k[0, :, 2] > 0
+                if seen.sum() < 2:
+                    continue
+                u, v = k[0, seen, 0], k[0, seen, 1]
+                cam = Camera(K=a["K"][i].astype(np.float64),
+                             R_world_from_cam=a["R_world_from_cam"][i, t].astype(np.float64),
+                             center_world=a["cam_center"][i, t].astype(np.float64),
+                             image_size=tuple(int(x) for x in a["image_size"][i]))  # fmt: skip
+                box = np.array([[u.min(), v.min(), u.max(), v.max()]])
+                xy, b, ok = fusion.ground_position(cam, k, box, pose_std_deg)
+                if ok[0]:
+                    truth = a["pos_world"][i, t, :2]
+                    errs.append(float(np.linalg.norm(xy[0] - truth)))
+                    bs.append(float(b[0]))
+                    dists.append(float(np.linalg.norm(truth - cam.center_world[:2])))
+    finally:
+        fusion.BOX_WEIGHT = old
+    e, b, d = np.asarray(errs), np.asarray(bs), np.asarray(dists)
+    out = {"frames": len(e), "bev_median_m": float(np.median(e)),
+           "coverage": float(np.mean(e <= np.log(2) * b)), "bins": {}}  # fmt: skip
+    for lo, hi in ((0, 10), (10, 20), (20, 30), (30, 99)):
+        sel = (d >= lo) & (d < hi)
+        if sel.any():
+            out["bins"][f"{lo}-{hi} m"] = {
+                "frames": int(sel.sum()),
+                "bev_median_m": float(np.median(e[sel])),
+                "coverage": float(np.mean(e[sel] <= np.log(2) * b[sel])),
+            }
+    return out
+
+
+def main() -> None:
+    if len(sys.argv) == 2 and sys.argv[1] == "--synth":
+        print(json.dumps(synth(), indent=2))
+        return
+    if len(sys.argv) in (3, 4) and sys.argv[1] == "--kitti":
+        pose_std = float(sys.argv[3]) if len(sys.argv) == 4 else 0.0
+        print(json.dumps(kitti(Path(sys.argv[2]), pose_std), indent=2))
+        return
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("tracks", type=Path)
+    ap.add_argument("gt", type=Path)
+    ap.add_argument("--camera", type=Path, required=True)
+    ap.add_argument("--net", type=Path, help="the same run with --no-ground-fusion")
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args()
+    rows = read_tracks_csv(args.tracks)
+    gt = read_gt3d(args.gt)
+    camera = Camera.from_file(args.camera)
+    pose = (rows.summary or {}).get("pose") or {}
+    threshold = float(pose.get("model_keypoint_threshold", 0.15))
+    net_xy, net_b = rows.bev, rows["loc_sigma_m"]
+    if args.net is not None:
+        net = read_tracks_csv(args.net)
+        same = len(net) == len(rows) and all(
+            np.array_equal(net[c], rows[c]) for c in ("frame", "track_id", "x1", "y2")
+        )
+        if not same:
+            sys.exit(f"{args.net}: not the same rows as {args.tracks}")
+        net_xy, net_b = net.bev, net["loc_sigma_m"]
+        variants_net = {"net": net}
+    else:
+        variants_net = {}
+    variants = {"tool": rows, **variants_net}
+    usable_share = {}
+    for name, wb in (("ankles", 0.0), ("box", 1.0), ("feet", fusion.BOX_WEIGHT)):
+        xy, b, ok = feet(rows, camera, threshold, wb)
+        usable_share[name] = float(ok.mean())
+        variants[name] = with_positions(rows, np.where(ok[:, None], xy, net_xy),
+                                        np.where(ok, b, net_b))  # fmt: skip
+        if name == "feet":
+            fxy, fb = fusion.fuse_ground(xy, b, ok, net_xy, net_b)
+            variants["fused"] = with_positions(rows, fxy, fb)
+    out = {}
+    for name, v in variants.items():
+        res = evaluate_trajectories(v, gt, camera_truth=camera, tracking=False)
+        out[name] = {
+            "bev_error_m": res["bev_error_m"],
+            "distance_error": res["distance_error"],
+            "coverage": {k: res["coverage"][k] for k in ("bev", "distance", "median_error_over_b")},
+            "prediction": res["prediction"],
+            "usable_share": usable_share.get(name, usable_share.get("feet")),
+        }
+    if args.json:
+        print(json.dumps(out, indent=2))
+        return
+    print(f"{'variant':8} {'BEV med':>8} {'mean':>6} {'p90':>6} {'|Δd| med':>8} {'rel %':>6} "
+          f"{'cover':>6} {'usable':>6} {'CV ADE/FDE':>12} {'KF ADE/FDE':>12}")  # fmt: skip
+    for name, r in out.items():
+        e, d, c, p = r["bev_error_m"], r["distance_error"], r["coverage"], r["prediction"]
+        share = "" if name == "tool" else f"{r['usable_share']:.2f}"
+        print(f"{name:8} {e['median']:8.3f} {e['mean']:6.3f} {e['p90']:6.3f} "
+              f"{d['median_abs_m']:8.3f} {d['median_rel_pct']:6.2f} {c['bev']:6.3f} {share:>6} "
+              f"{p['cv']['ade_m']:5.2f}/{p['cv']['fde_m']:5.2f}  "
+              f"{p['kalman']['ade_m']:5.2f}/{p['kalman']['fde_m']:5.2f}")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,122 @@
+"""Geometric ground localization (:func:`ground_position`) and its fusion with the network."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mtvideo.camera import Camera
+from mtvideo.pipeline import fusion
+from mtvideo.pipeline.fusion import ANKLE_HEIGHT_M, fuse_ground, ground_position
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def camera() -> Camera:
+    return Camera.from_file(REPO / "examples" / "campus_walk.camera.json")
+
+
+def _person(camera: Camera, xy: np.ndarray, height_m: float = 1.75):
+    """Undistorted keypoints with the ankles 0.1 m above ``xy`` and the head at ``height_m``, and
+    the distorted-pixel box from the feet (Z = 0) to the head."""
+    n = len(xy)
+    kps = np.zeros((n, 17, 3))
+    ankle = np.c_[xy, np.full(n, ANKLE_HEIGHT_M)]
+    uv_ankle, _ = camera.project(ankle, distort=False)
+    uv_head, _ = camera.project(np.c_[xy, np.full(n, height_m)], distort=False)
+    for j in fusion.ANKLES:
+        kps[:, j, :2] = uv_ankle
+        kps[:, j, 2] = 0.9
+    kps[:, 0, :2] = uv_head
+    kps[:, 0, 2] = 0.9
+    foot, _ = camera.project(np.c_[xy, np.zeros(n)], distort=True)
+    head, _ = camera.project(np.c_[xy, np.full(n, height_m)], distort=True)
+    boxes = np.c_[foot[:, 0] - 10, head[:, 1], foot[:, 0] + 10, foot[:, 1]]
+    return kps, boxes
+
+
+def test_ground_position_recovers_the_true_ground_point(camera):
+    xy = np.array([[-4.2, -7.4], [-11.3, -5.6], [-9.0, -12.6], [2.0, 1.0]])
+    kps, boxes = _person(camera, xy)
+    got, sigma, usable = ground_position(camera, kps, boxes)
+    assert usable.all()
+    np.testing.assert_allclose(got, xy, atol=0.02)
+    # the ankles intersected with Z = 0 (the old rule) land metres away at this grazing angle
+    far = camera.ground_point(camera.project(np.c_[xy, np.full(4, ANKLE_HEIGHT_M)])[0])[0]
+    assert np.linalg.norm(far - xy, axis=1).min() > 0.15
+    assert np.isfinite(sigma).all() and (sigma > 0).all()
+
+
+def test_sigma_grows_with_distance(camera):
+    foot = camera.center_world[:2]
+    fwd = camera.R_world_from_cam[:2, 2] / np.linalg.norm(camera.R_world_from_cam[:2, 2])
+    xy = foot + np.outer([15.0, 25.0, 35.0], fwd)
+    kps, boxes = _person(camera, xy)
+    _, sigma, usable = ground_position(camera, kps, boxes)
+    assert usable.all()
+    assert sigma[0] < sigma[1] < sigma[2]
+    # a less certain camera tilt widens it
+    _, wider, _ = ground_position(camera, kps, boxes, pose_std_deg=1.0)
+    assert (wider > sigma).all()
+
+
+def test_unusable_without_visible_feet(camera):
+    xy = np.array([[-4.2, -7.4], [-11.3, -5.6], [-9.0, -12.6]])
+    kps, boxes = _person(camera, xy)
+    kps[0, fusion.ANKLES, 2] = 0.1  # ankles not confidently seen
+    boxes[1, 3] = camera.image_size[1] - 0.5  # box cut by the lower image edge
+    got, sigma, usable = ground_position(camera, kps, boxes)
+    assert usable.tolist() == [False, False, True]
+    assert np.isnan(got[:2]).all() and np.isnan(sigma[:2]).all()
+    assert ground_position(camera, np.zeros((0, 17, 3)), np.zeros((0, 4)))[2].shape == (0,)
+
+
+def test_fuse_ground_weights_by_uncertainty():
+    geo = np.array([[0.0, 0.0], [0.0, 0.0], [np.nan, np.nan]])
+    net = np.array([[3.0, 0.0], [3.0, 0.0], [5.0, 5.0]])
+    xy, b = fuse_ground(geo, np.array([0.1, 1.0, np.nan]), np.array([True, True, False]),
+                        net, np.array([1.0, 1.0, 2.0]))  # fmt: skip
+    # b 0.1 vs 1.0: weights 100 : 1
+    assert xy[0, 0] == pytest.approx(3.0 / 101.0)
+    assert xy[1, 0] == pytest.approx(1.5)
+    assert b[1] == pytest.approx(math.sqrt(0.5))
+    assert b[0] < 0.1
+    np.testing.assert_array_equal(xy[2], [5.0, 5.0])  # no feet: the network's as is
+    assert b[2] == 2.0
+
+
+def test_kitti_ankle_path_uncertainty_is_honest(shared_data):
+    """On real OpenPifpaf keypoints with KITTI's assumed level camera (tilt known to about 1°),
+    half of the ground errors lie within b·ln 2 (docs/evaluation.md)."""
+    import sys
+
+    sys.path.insert(0, str(REPO / "benchmarks"))
+    try:
+        from ground import kitti
+    finally:
+        sys.path.pop(0)
+    res = kitti(shared_data / "kitti_pifpaf" / "train.json", pose_std_deg=1.0)
+    assert res["usable"] > 200
+    assert 0.4 <= res["coverage"] <= 0.6
+    assert res["bev_median_m"] < 2.0
+
+
+def test_simulator_uncertainty_is_honest_at_every_distance():
+    """The constants' source: on the simulator's detector model, half of the ankle estimates'
+    errors lie within b·ln 2, near and far."""
+    import sys
+
+    sys.path.insert(0, str(REPO / "benchmarks"))
+    try:
+        from ground import synth
+    finally:
+        sys.path.pop(0)
+    res = synth(sequences=600, seed=3)
+    assert res["frames"] > 2000
+    assert 0.46 <= res["coverage"] <= 0.58
+    for name, b in res["bins"].items():
+        assert 0.42 <= b["coverage"] <= 0.62, name
