@@ -11,7 +11,8 @@ undistorted, as ``process`` feeds them) and scores, with ``mtvideo evaluate-traj
   (:func:`fuse_ground`), read from a second run with ``--no-ground-fusion`` (``--net``), whose
   rows must be the same (frame, track) rows; without ``--net``, from the tool's CSV itself.
 
-Prediction columns are the tool's; constant velocity and Kalman run on each variant's positions.
+Prediction columns are the tool's; constant velocity, Kalman and the shipped predictor
+(``mt_own``) run on each variant's own 2 Hz positions, on the same rows.
 
     python benchmarks/ground.py OUT/campus_walk.tracks.csv ../shared/data/clips/campus_walk.gt.txt \
         --camera examples/campus_walk.camera.json [--net NET/campus_walk.tracks.csv] [--json]
@@ -198,9 +199,13 @@ def main() -> None:
         if name == "feet":
             fxy, fb = fusion.fuse_ground(xy, b, ok, net_xy, net_b)
             variants["fused"] = with_positions(rows, fxy, fb)
+    from mtvideo.model import load_model
+
+    mt = load_model(None)
+    own_mt = {"mt_own": lambda obs: mt.predict(obs.astype(np.float32))}
     out = {}
     for name, v in variants.items():
-        res = evaluate_trajectories(v, gt, camera_truth=camera, tracking=False)
+        res = evaluate_trajectories(v, gt, camera_truth=camera, tracking=False, predictors=own_mt)
         out[name] = {
             "bev_error_m": res["bev_error_m"],
             "distance_error": res["distance_error"],
@@ -212,14 +217,22 @@ def main() -> None:
         print(json.dumps(out, indent=2))
         return
     print(f"{'variant':8} {'BEV med':>8} {'mean':>6} {'p90':>6} {'|Δd| med':>8} {'rel %':>6} "
-          f"{'cover':>6} {'usable':>6} {'CV ADE/FDE':>12} {'KF ADE/FDE':>12}")  # fmt: skip
+          f"{'cover':>6} {'usable':>6} {'CV ADE/FDE':>12} {'KF ADE/FDE':>12} "
+          f"{'MT ADE/FDE':>12}")  # fmt: skip
     for name, r in out.items():
         e, d, c, p = r["bev_error_m"], r["distance_error"], r["coverage"], r["prediction"]
         share = "" if name == "tool" else f"{r['usable_share']:.2f}"
         print(f"{name:8} {e['median']:8.3f} {e['mean']:6.3f} {e['p90']:6.3f} "
               f"{d['median_abs_m']:8.3f} {d['median_rel_pct']:6.2f} {c['bev']:6.3f} {share:>6} "
               f"{p['cv']['ade_m']:5.2f}/{p['cv']['fde_m']:5.2f}  "
-              f"{p['kalman']['ade_m']:5.2f}/{p['kalman']['fde_m']:5.2f}")  # fmt: skip
+              f"{p['kalman']['ade_m']:5.2f}/{p['kalman']['fde_m']:5.2f}  "
+              f"{p['mt_own']['ade_m']:5.2f}/{p['mt_own']['fde_m']:5.2f}")  # fmt: skip
+    rows = out["tool"]["prediction"]
+    print(
+        f"the tool's own prediction column on these {rows['rows']} rows: "
+        f"{rows['tool']['ade_m']:.2f}/{rows['tool']['fde_m']:.2f}; MT ADE/FDE: the shipped "
+        "predictor on each variant's own 2 Hz positions"
+    )
 
 
 if __name__ == "__main__":

@@ -187,8 +187,12 @@ def evaluate_trajectories(
     fps: float | None = None,
     camera_truth: Camera | None = None,
     tracking: bool = True,
+    predictors: dict | None = None,
 ) -> dict:
-    """Every number of ``mtvideo evaluate-trajectories`` as one JSON-friendly dict."""
+    """Every number of ``mtvideo evaluate-trajectories`` as one JSON-friendly dict.
+
+    ``predictors`` maps extra names to functions (N, 4, 2) own history → (N, 6, 2), scored on the
+    same rows as constant velocity and Kalman (e.g. the shipped model's ``predict``)."""
     frames = resolve_frames(tracks, start_frame, fps)
     tool_cam = tracks.summary_camera()
     true_cam = camera_truth if camera_truth is not None else tool_cam
@@ -262,7 +266,7 @@ def evaluate_trajectories(
         "n": int(ok.sum()),
     }
     gt_tool = GroundTruth3D(gt.frames, gt.ids, gt.boxes, gt_xy_tool)
-    out["prediction"] = _prediction(tracks, gt_tool, frames, match)
+    out["prediction"] = _prediction(tracks, gt_tool, frames, match, predictors or {})
     if tracking:
         from mtvideo.tracking.metrics import evaluate as track_metrics
 
@@ -276,7 +280,9 @@ def evaluate_trajectories(
     return out
 
 
-def _prediction(tracks: ToolTracks, gt: GroundTruth3D, frames: Frames, match: np.ndarray) -> dict:
+def _prediction(
+    tracks: ToolTracks, gt: GroundTruth3D, frames: Frames, match: np.ndarray, extra: dict
+) -> dict:
     """ADE/FDE of the tool, constant velocity and Kalman on the same rows (see module doc)."""
     pred = tracks.predictions()
     hist = own_history(tracks, frames.fps)
@@ -294,10 +300,14 @@ def _prediction(tracks: ToolTracks, gt: GroundTruth3D, frames: Frames, match: np
     truth = np.stack(futures) if futures else np.zeros((0, schema.PRED_STEPS, 2))
     cv, kf = _rule_predictions(hist[idx])
     n_pred = int(((match >= 0) & (tracks["predicted"] == 1)).sum())
-    return {
+    out = {
         "rows": len(idx),
         "matched_rows_with_prediction": n_pred,
         "tool": _ade_fde(pred[idx], truth),
         "cv": _ade_fde(cv, truth),
         "kalman": _ade_fde(kf, truth),
     }
+    for name, fn in extra.items():
+        own = np.asarray(fn(hist[idx]), np.float64) if len(idx) else truth
+        out[name] = _ade_fde(own, truth)
+    return out
