@@ -69,6 +69,7 @@ def _register_all() -> None:
 
     for module in (process, info, pose, tracking, model, synth):
         module.register(app)
+    __import__("mtvideo.cli.calibrate", fromlist=["register"]).register(app)
     __import__("mtvideo.cli.evaluate", fromlist=["register"]).register(app)
 
 

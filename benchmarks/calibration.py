@@ -1,0 +1,175 @@
+"""Self-calibration on simulated cameras and on the example clip: the error tables of
+docs/calibration.md.
+
+    python benchmarks/calibration.py [--seed 0] [--n 48]      # simulator table
+    python benchmarks/calibration.py --clip --poses FILE        # the example clip (YOLO poses)
+    python benchmarks/calibration.py --ratios                   # keypoint heights of the bodies
+
+The simulator draws ``--n`` cameras (height 1.5–10 m, pitch 0–35°, horizontal FOV 30–90°, roll
+−5…5°, 1280×720) with crowds of 5–40 people (15 % children) walking for 40 frames at 2 fps, the
+detector noise model on their keypoints; it prints each case and the error quantiles by pitch.
+``--clip --poses FILE`` runs ``self_calibrate`` on the poses of ``examples/campus_walk.mp4`` (as
+``mtvideo poses`` writes them) and compares with ``examples/campus_walk.camera.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from mtvideo.calibration import self_calibrate, simple_pose_of  # noqa: E402
+from mtvideo.calibration.geometry import hfov_from_focal  # noqa: E402
+from mtvideo.calibration.simulated import simulated_crowd  # noqa: E402
+
+
+def errors(result, camera, width: int) -> dict[str, float]:
+    """Estimate minus truth (hfov relative %, height relative %, pitch and roll in degrees)."""
+    h, p, r = simple_pose_of(camera)
+    fov = hfov_from_focal(camera.K[0, 0], width)
+    e = result.estimate
+    out = {"height_%": 100 * (e["height_m"] / h - 1), "pitch_err": e["pitch_deg"] - p,
+           "roll_err": e["roll_deg"] - r}  # fmt: skip
+    out["hfov_%"] = math.nan if e.get("hfov_deg") is None else 100 * (e["hfov_deg"] / fov - 1)
+    return out
+
+
+def simulator_table(n: int, seed: int, bootstrap: int) -> list[dict]:
+    rng = np.random.default_rng(seed)
+    rows = []
+    print(f"{'h m':>5} {'pitch':>5} {'roll':>5} {'hfov':>5} {'ppl':>4} | {'ok':>3} "
+          f"{'hfov %':>7} {'h %':>6} {'pitch':>6} {'roll':>6}  s  reason")  # fmt: skip
+    for _ in range(n):
+        h = float(rng.uniform(1.5, 10.0))
+        pitch = float(rng.uniform(0.0, 35.0))
+        hfov = float(rng.uniform(30.0, 90.0))
+        roll = float(rng.choice([-5.0, 0.0, 2.0, 5.0]))
+        people = int(rng.choice([5, 10, 20, 40]))
+        crowd = simulated_crowd(rng, h, pitch, roll, hfov, n_people=people)
+        t0 = time.perf_counter()
+        res = self_calibrate(crowd.frames, crowd.image_size, bootstrap=bootstrap)
+        dt = time.perf_counter() - t0
+        row = {"height": h, "pitch": pitch, "roll": roll, "hfov": hfov, "people": people,
+               "ok": res.ok, "seconds": dt, "reason": res.reason}  # fmt: skip
+        if res.estimate:
+            row.update(errors(res, crowd.camera, crowd.image_size[0]))
+        rows.append(row)
+        print(f"{h:5.1f} {pitch:5.1f} {roll:5.1f} {hfov:5.0f} {people:4d} | "
+              f"{'yes' if res.ok else 'no':>3} {row.get('hfov_%', math.nan):7.1f} "
+              f"{row.get('height_%', math.nan):6.1f} {row.get('pitch_err', math.nan):6.2f} "
+              f"{row.get('roll_err', math.nan):6.2f} {dt:3.0f}  "
+              f"{'' if res.ok else res.reason[:60]}")  # fmt: skip
+    return rows
+
+
+def summary(rows: list[dict]) -> None:
+    print(
+        "\n| pitch | cases | calibrated | |hfov err| % median / 90 % | |height err| % | "
+        "|pitch err| ° | |roll err| ° |"
+    )
+    print("|---|---|---|---|---|---|---|")
+    for lo, hi in ((0, 5), (5, 15), (15, 25), (25, 35.1)):
+        sel = [r for r in rows if lo <= r["pitch"] < hi]
+        ok = [r for r in sel if r["ok"]]
+
+        def q(key: str, ok: list[dict] = ok) -> str:
+            v = np.abs([r[key] for r in ok if np.isfinite(r.get(key, math.nan))])
+            if not len(v):
+                return "–"
+            return f"{np.median(v):.1f} / {np.percentile(v, 90):.1f}"
+
+        print(
+            f"| {lo:g}–{hi:.0f}° | {len(sel)} | {len(ok)} | {q('hfov_%')} | {q('height_%')} | "
+            f"{q('pitch_err')} | {q('roll_err')} |"
+        )
+
+
+def clip(poses: Path, bootstrap: int) -> None:
+    from mtvideo.camera import Camera
+    from mtvideo.pose.jsonio import read_poses
+
+    frames = [(f.time_s, f.people) for f in read_poses(poses)]
+    for label, sample in (("all 150 frames", frames), ("every 2nd frame (75)", frames[::2])):
+        t0 = time.perf_counter()
+        res = self_calibrate(sample, (768, 576), bootstrap=bootstrap)
+        cam = Camera.from_file(ROOT / "examples" / "campus_walk.camera.json")
+        h, p, r = simple_pose_of(cam)
+        fov = hfov_from_focal(cam.K[0, 0], 768)
+        d = res.describe()
+        print(f"{label}: ok={res.ok} ({res.reason}) in {time.perf_counter() - t0:.1f} s")
+        print(f"  truth    hfov {fov:.2f}°  height {h:.3f} m  pitch {p:.2f}°  roll {r:.2f}°")
+        est = res.estimate
+        fov_e = est.get("hfov_deg")
+        print(f"  estimate hfov {fov_e if fov_e is None else round(fov_e, 2)}° "
+              f"± {d['hfov_deg_std']}  height {est['height_m']:.3f} ± {d['height_m_std']} m  "
+              f"pitch {est['pitch_deg']:.2f} ± {d['pitch_deg_std']}°  "
+              f"roll {est['roll_deg']:.2f} ± {d['roll_deg_std']}°  "
+              f"({d['n_people']} people, {d['n_observations']} observations)")  # fmt: skip
+        if fov_e is not None:
+            print(
+                f"  errors   hfov {100 * (fov_e / fov - 1):+.1f} %  "
+                f"height {100 * (est['height_m'] / h - 1):+.1f} %  "
+                f"pitch {est['pitch_deg'] - p:+.2f}°  roll {est['roll_deg'] - r:+.2f}°"
+            )
+
+
+def ratios(n: int, seed: int) -> None:
+    """Mean height (and forward offset) of each keypoint over walking adults, in statures."""
+    from mtvideo.pose.types import COCO_KEYPOINTS
+    from mtvideo.synth.gait import joint_angles
+    from mtvideo.synth.skeleton import keypoints_body_frame, make_bodies, sample_heights
+    from mtvideo.synth.trajectories import synthetic_trajectories
+
+    rng = np.random.default_rng(seed)
+    xy, _ = synthetic_trajectories(rng, n, 20, 0.5)
+    speed = np.linalg.norm(np.gradient(xy, 0.5, axis=1), axis=-1)
+    h = sample_heights(rng, n, child_fraction=0.0)
+    kp = keypoints_body_frame(make_bodies(h, rng), joint_angles(rng, make_bodies(h, rng), speed,
+                                                                0.5))  # fmt: skip
+    z = kp[..., 2] / h[:, None, None]
+    x = kp[..., 0] / h[:, None, None]
+    for k, name in enumerate(COCO_KEYPOINTS):
+        print(
+            f"{name:15s} height {z[..., k].mean():.4f} ± {z[..., k].std():.4f}  "
+            f"forward {x[..., k].mean():+.4f}"
+        )
+    parts = {"head": [0, 1, 2, 3, 4], "shoulders": [5, 6], "hips": [11, 12], "ankles": [15, 16]}
+    for lo, hi in ((0, 0.3), (0.3, 0.8), (0.8, 1.2), (1.2, 1.6), (1.6, 2.5)):
+        sel = (speed >= lo) & (speed < hi)
+        fwd = {p: round(float(x[..., v].mean(-1)[sel].mean()), 4) for p, v in parts.items()}
+        print(f"speed {lo}–{hi} m/s forward offsets {fwd}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--n", type=int, default=48)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--bootstrap", type=int, default=20)
+    ap.add_argument("--clip", action="store_true")
+    ap.add_argument("--poses", type=Path, help="poses of the example clip (mtvideo poses -o)")
+    ap.add_argument("--ratios", action="store_true")
+    args = ap.parse_args()
+    if args.ratios:
+        ratios(4000, args.seed)
+    elif args.clip:
+        if args.poses is None:
+            ap.error(
+                "--clip needs --poses FILE (from mtvideo poses examples/campus_walk.mp4 -o FILE)"
+            )
+        clip(args.poses, args.bootstrap)
+    else:
+        summary(simulator_table(args.n, args.seed, args.bootstrap))
+
+
+if __name__ == "__main__":
+    main()

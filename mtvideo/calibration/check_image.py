@@ -1,0 +1,179 @@
+"""The check image: a frame with the horizon, a 1 m ground grid and people's estimated statures.
+
+A person judges a calibration by eye: the grid should look like square metre tiles on the ground,
+the horizon should run through the vanishing points of the ground's parallel lines, and each drawn
+1.70 m bar standing on a person's feet should reach their head top if they are of average height.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from mtvideo.calibration.observations import ANKLES, HEAD, person_parts
+from mtvideo.camera import Camera
+from mtvideo.io_utils import atomic_open
+from mtvideo.pose.types import Person
+
+_GRID = (90, 200, 255)  # BGR-free: the image is RGB throughout
+_HORIZON = (255, 80, 80)
+_BAR = (60, 255, 60)
+_POINT = (255, 255, 0)
+_REPROJ = (255, 0, 255)
+
+
+def person_stature(camera: Camera, person: Person) -> tuple[np.ndarray, float] | None:
+    """Ground point (2,) and estimated stature (m) of a person standing upright, or None."""
+    parts = person_parts(person.keypoints)
+    if parts is None:
+        return None
+    uv, _, ratio, _ = parts
+    C = camera.center_world
+    ground = None
+    stature = 1.70
+    for _ in range(3):  # the ankle height depends on the stature
+        ray = camera.pixel_ray_world(uv[ANKLES])
+        z = ratio[ANKLES] * stature
+        if ray[2] >= -1e-6:
+            return None
+        t = (z - C[2]) / ray[2]
+        ground = C[:2] + t * ray[:2]
+        head = camera.pixel_ray_world(uv[HEAD])
+        d = float(np.linalg.norm(ground - C[:2]))
+        horiz = float(np.hypot(head[0], head[1]))
+        if horiz < 1e-9:
+            return None
+        z_head = C[2] + d * head[2] / horiz
+        stature = z_head / ratio[HEAD]
+    if ground is None or not 0.3 < stature < 3.0:
+        return None
+    return ground, float(stature)
+
+
+def _polyline(img, camera: Camera, pts: np.ndarray, color, thickness: int = 1) -> None:
+    import cv2
+
+    uv, front = camera.project(pts)
+    h, w = img.shape[:2]
+    ok = front & np.all(np.isfinite(uv), axis=1) & (np.abs(uv) < 4 * max(w, h)).all(axis=1)
+    run: list[np.ndarray] = []
+    for p, good in zip(uv, ok, strict=True):
+        if good:
+            run.append(p)
+        elif len(run) > 1:
+            cv2.polylines(img, [np.round(run).astype(np.int32)], False, color, thickness)
+            run = []
+        else:
+            run = []
+    if len(run) > 1:
+        cv2.polylines(img, [np.round(run).astype(np.int32)], False, color, thickness, cv2.LINE_AA)
+
+
+def _ground_extent(camera: Camera, w: int, h: int, max_range: float = 40.0) -> np.ndarray:
+    """[xmin, xmax, ymin, ymax] of the ground seen in the image, within ``max_range`` metres."""
+    us = np.linspace(0, w - 1, 9)
+    vs = np.linspace(0, h - 1, 9)
+    uv = np.array([(u, v) for u in us for v in vs], dtype=np.float64)
+    xy, ok = camera.ground_point(uv)
+    xy = xy[ok]
+    C = camera.center_world[:2]
+    if not len(xy):
+        return np.r_[C[0] - 5, C[0] + 5, C[1] - 5, C[1] + 5]
+    d = np.linalg.norm(xy - C, axis=1)
+    far = d > max_range
+    xy[far] = C + (xy[far] - C) * (max_range / d[far])[:, None]
+    lo, hi = np.floor(xy.min(0)), np.ceil(xy.max(0))
+    return np.r_[lo[0], hi[0], lo[1], hi[1]]
+
+
+def draw_check_image(
+    image_rgb: np.ndarray,
+    camera: Camera,
+    people: list[Person] | None = None,
+    points: np.ndarray | None = None,
+    title: str = "",
+    max_people: int = 6,
+) -> np.ndarray:
+    """The check image (RGB, same size as the frame); ``points`` (N, 4) ``u, v, x, y`` are drawn
+    measured (cyan) and reprojected (magenta)."""
+    import cv2
+
+    img = np.ascontiguousarray(image_rgb, dtype=np.uint8).copy()
+    h, w = img.shape[:2]
+    overlay = img.copy()
+    x0, x1, y0, y1 = _ground_extent(camera, w, h)
+    n = 200
+    for x in np.arange(x0, x1 + 1):
+        ys = np.linspace(y0, y1, n)
+        thick = 2 if x % 5 == 0 else 1
+        _polyline(overlay, camera, np.c_[np.full(n, x), ys, np.zeros(n)], _GRID, thick)
+    for y in np.arange(y0, y1 + 1):
+        xs = np.linspace(x0, x1, n)
+        thick = 2 if y % 5 == 0 else 1
+        _polyline(overlay, camera, np.c_[xs, np.full(n, y), np.zeros(n)], _GRID, thick)
+    img = cv2.addWeighted(overlay, 0.55, img, 0.45, 0)
+    # horizon: the vanishing line of the ground, K^-T · (world up in camera coordinates)
+    up_cam = camera.R_world_from_cam.T @ np.array([0.0, 0.0, 1.0])
+    line = np.linalg.inv(camera.K).T @ up_cam
+    label = "horizon"
+    if abs(line[1]) > 1e-9:
+        v_left = -(line[2]) / line[1]
+        v_right = -(line[0] * (w - 1) + line[2]) / line[1]
+        if min(v_left, v_right) < h and max(v_left, v_right) > 0:
+            p0, p1 = (0, round(v_left)), (w - 1, round(v_right))
+            cv2.line(img, p0, p1, _HORIZON, 2, cv2.LINE_AA)
+            cv2.putText(img, label, (8, round(v_left) - 6), cv2.FONT_HERSHEY_SIMPLEX, 0.5,
+                        _HORIZON, 1, cv2.LINE_AA)  # fmt: skip
+        else:
+            where = "above" if max(v_left, v_right) <= 0 else "below"
+            cv2.putText(img, f"horizon {where} the image", (8, 40), cv2.FONT_HERSHEY_SIMPLEX,
+                        0.5, _HORIZON, 1, cv2.LINE_AA)  # fmt: skip
+    drawn = 0
+    for person in sorted(people or [], key=lambda p: -float(p.keypoints[:, 2].sum())):
+        if drawn >= max_people:
+            break
+        est = person_stature(camera, person)
+        if est is None:
+            continue
+        ground, stature = est
+        base = np.r_[ground, 0.0]
+        top = np.r_[ground, 1.70]
+        uv, front = camera.project(np.vstack([base, top]))
+        if not front.all():
+            continue
+        a, b = np.round(uv).astype(int)
+        cv2.line(img, tuple(a), tuple(b), _BAR, 2, cv2.LINE_AA)
+        cv2.circle(img, tuple(a), 3, _BAR, -1, cv2.LINE_AA)
+        cv2.putText(img, f"{stature:.2f} m", (int(b[0]) + 4, int(b[1])),
+                    cv2.FONT_HERSHEY_SIMPLEX, 0.45, _BAR, 1, cv2.LINE_AA)  # fmt: skip
+        drawn += 1
+    if points is not None:
+        pts = np.asarray(points, dtype=np.float64)
+        proj, _ = camera.project(np.c_[pts[:, 2:4], np.zeros(len(pts))])
+        for (u, v), (pu, pv) in zip(pts[:, :2], proj, strict=True):
+            cv2.circle(img, (round(u), round(v)), 6, _POINT, 2, cv2.LINE_AA)
+            cv2.drawMarker(img, (round(pu), round(pv)), _REPROJ, cv2.MARKER_CROSS,
+                           10, 2)  # fmt: skip
+    caption = title or camera.source
+    cv2.rectangle(img, (0, 0), (w, 22), (0, 0, 0), -1)
+    cv2.putText(img, caption[: max(10, w // 7)], (6, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.45,
+                (255, 255, 255), 1, cv2.LINE_AA)  # fmt: skip
+    legend = "grid 1 m (5 m bold) | green: 1.70 m bar on the feet, label = estimated stature"
+    cv2.rectangle(img, (0, h - 20), (w, h), (0, 0, 0), -1)
+    cv2.putText(img, legend[: max(10, w // 7)], (6, h - 6), cv2.FONT_HERSHEY_SIMPLEX, 0.4,
+                (255, 255, 255), 1, cv2.LINE_AA)  # fmt: skip
+    return img
+
+
+def write_png(path: str | Path, image_rgb: np.ndarray) -> Path:
+    """Write an RGB image as PNG, atomically."""
+    import cv2
+
+    ok, buf = cv2.imencode(".png", np.ascontiguousarray(image_rgb[..., ::-1]))
+    if not ok:  # pragma: no cover - OpenCV always encodes uint8 images
+        raise RuntimeError("PNG encoding failed")
+    path = Path(path)
+    with atomic_open(path, "wb") as fh:
+        fh.write(buf.tobytes())
+    return path

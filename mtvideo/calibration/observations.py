@@ -1,0 +1,221 @@
+"""Head-to-foot observations of people, taken from their pose keypoints.
+
+A detected person gives up to four points on their body axis: the head (the mean of the found
+face keypoints), the mid-shoulders, the mid-hips and the mid-ankles. Each lies at a known fraction
+of the person's stature above their ground point (:data:`PART_RATIOS`); those fractions and their
+spread were measured on the simulator's walking bodies (:mod:`mtvideo.synth`, see
+``benchmarks/calibration.py --ratios``), not on any real clip. The head top is not a COCO
+keypoint, so stature enters only through these ratios.
+
+Observations are linked into tracks by a nearest-foot-point assignment between consecutive
+analysed frames, so that the bootstrap can resample people (not frames) and a person who never
+moves counts once.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from mtvideo.pose.types import Person
+
+#: Height above the ground of each COCO keypoint used, as a fraction of stature (simulator means
+#: over walking and standing adults; the ankles' is the mean of the planted and the swinging foot).
+KEYPOINT_RATIOS: dict[int, float] = {
+    0: 0.903,  # nose
+    1: 0.927, 2: 0.927,  # eyes
+    3: 0.916, 4: 0.916,  # ears
+    5: 0.810, 6: 0.810,  # shoulders
+    11: 0.522, 12: 0.522,  # hips
+    15: 0.0565, 16: 0.0565,  # ankles
+}  # fmt: skip
+#: The parts of the body axis: keypoints, and the 3D spread of the part about the axis point at
+#: its ratio height, in statures (height jitter plus the sideways and forward offsets of the
+#: keypoints while walking) when both sides / only one side are found.
+PARTS: tuple[tuple[str, tuple[int, ...], float, float], ...] = (
+    ("head", (0, 1, 2, 3, 4), 0.025, 0.04),
+    ("shoulders", (5, 6), 0.02, 0.08),
+    ("hips", (11, 12), 0.02, 0.06),
+    ("ankles", (15, 16), 0.04, 0.09),
+)
+HEAD, SHOULDERS, HIPS, ANKLES = range(len(PARTS))
+#: Head-to-ankle span as a fraction of stature (for pixel sizes).
+SPAN_RATIO = float(np.mean([KEYPOINT_RATIOS[k] for k in (1, 3)]) - KEYPOINT_RATIOS[15])
+#: Keypoints below this confidence are not used.
+MIN_CONFIDENCE = 0.3
+#: Detector noise floor (pixels) added to every part's spread.
+NOISE_FLOOR_PX = 1.0
+
+
+@dataclass(frozen=True)
+class Observations:
+    """N upright-person observations in parallel arrays (P = len(PARTS) parts).
+
+    Attributes:
+        uv: (N, P, 2) pixel position of each part (undefined where ``mask`` is False).
+        sigma: (N, P) expected pixel spread of each part.
+        ratio: (N, P) height of each part above the ground, in statures.
+        mask: (N, P) part found.
+        frame: (N,) index of the analysed frame the observation comes from.
+        time_s: (N,) time of that frame.
+        track: (N,) person (track) id, 0..n_tracks-1.
+        size_px: (N,) head-to-ankle length in pixels.
+    """
+
+    uv: np.ndarray
+    sigma: np.ndarray
+    ratio: np.ndarray
+    mask: np.ndarray
+    frame: np.ndarray
+    time_s: np.ndarray
+    track: np.ndarray
+    size_px: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.frame)
+
+    @property
+    def n_tracks(self) -> int:
+        return int(self.track.max()) + 1 if len(self) else 0
+
+    @property
+    def head(self) -> np.ndarray:
+        return self.uv[:, HEAD]
+
+    @property
+    def foot(self) -> np.ndarray:
+        return self.uv[:, ANKLES]
+
+    def subset(self, index: np.ndarray) -> Observations:
+        """The observations at ``index`` (a mask or integer indices), tracks renumbered."""
+        track = self.track[index]
+        _, track = np.unique(track, return_inverse=True)
+        return Observations(
+            uv=self.uv[index],
+            sigma=self.sigma[index],
+            ratio=self.ratio[index],
+            mask=self.mask[index],
+            frame=self.frame[index],
+            time_s=self.time_s[index],
+            track=track.astype(np.int64),
+            size_px=self.size_px[index],
+        )
+
+
+def person_parts(
+    keypoints: np.ndarray, min_confidence: float = MIN_CONFIDENCE
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+    """Parts of one person (uv (P, 2), relative spread (P,), ratio (P,), mask (P,)), or None
+    when the head or the ankles are missing or the head is not above the ankles."""
+    kps = np.asarray(keypoints, dtype=np.float64)
+    found = kps[:, 2] >= min_confidence
+    n = len(PARTS)
+    uv, rel, ratio, mask = np.zeros((n, 2)), np.ones(n), np.zeros(n), np.zeros(n, bool)
+    for p, (_, idx, both, one) in enumerate(PARTS):
+        sel = [k for k in idx if found[k]]
+        if not sel:
+            continue
+        w = kps[sel, 2]
+        uv[p] = (kps[sel, :2] * w[:, None]).sum(0) / w.sum()
+        ratio[p] = float(np.dot(w, [KEYPOINT_RATIOS[k] for k in sel]) / w.sum())
+        paired = len(sel) >= 2 if p != HEAD else (found[1] or found[2]) and (found[3] or found[4])
+        rel[p] = (both if paired else one) / np.sqrt(max(float(w.mean()), 0.3))
+        mask[p] = True
+    if not (mask[HEAD] and mask[ANKLES]) or uv[HEAD, 1] >= uv[ANKLES, 1]:
+        return None
+    return uv, rel, ratio, mask
+
+
+def extract(
+    frames: Iterable[tuple[float, list[Person]]],
+    min_confidence: float = MIN_CONFIDENCE,
+    min_size_px: float = 20.0,
+) -> Observations:
+    """Observations of every usable person of every frame, linked into tracks."""
+    rows: list[tuple] = []
+    for f, (time_s, people) in enumerate(frames):
+        for person in people:
+            parts = person_parts(person.keypoints, min_confidence)
+            if parts is None:
+                continue
+            uv, rel, ratio, mask = parts
+            size = float(np.linalg.norm(uv[ANKLES] - uv[HEAD]))
+            if size < min_size_px:
+                continue
+            span = size / SPAN_RATIO  # pixels per stature
+            sigma = rel * span + NOISE_FLOOR_PX
+            rows.append((uv, sigma, ratio, mask, f, float(time_s), size))
+    if not rows:
+        n = len(PARTS)
+        return Observations(
+            np.zeros((0, n, 2)), np.zeros((0, n)), np.zeros((0, n)), np.zeros((0, n), bool),
+            np.zeros(0, np.int64), np.zeros(0), np.zeros(0, np.int64), np.zeros(0),
+        )  # fmt: skip
+    uv, sigma, ratio, mask, frame, time_s, size = (np.array(c) for c in zip(*rows, strict=True))
+    frame = frame.astype(np.int64)
+    track = link_tracks(uv[:, ANKLES], size, frame, time_s)
+    return Observations(uv, sigma, ratio, mask, frame, time_s, track, size)
+
+
+def link_tracks(
+    foot: np.ndarray,
+    size_px: np.ndarray,
+    frame: np.ndarray,
+    time_s: np.ndarray,
+    max_gap_s: float = 2.5,
+) -> np.ndarray:
+    """Track ids (N,) by a one-to-one nearest-foot assignment of each frame's observations to
+    the tracks seen in the last ``max_gap_s`` seconds; a pair is linked when the foot moved less
+    than a walker can in the time between them (about one stature per second, plus half a
+    stature of slack)."""
+    n = len(frame)
+    track = -np.ones(n, np.int64)
+    last: list[int] = []  # per track: index of its latest observation
+    for fr in np.unique(frame):
+        cur = np.flatnonzero(frame == fr)
+        t = float(time_s[cur[0]])
+        live = [k for k, i in enumerate(last) if 0 < t - time_s[i] <= max_gap_s]
+        if live:
+            prev = np.array([last[k] for k in live])
+            dt = t - time_s[prev]
+            scale = 0.5 * (size_px[prev][:, None] + size_px[cur][None, :]) / SPAN_RATIO
+            dist = np.linalg.norm(foot[prev][:, None] - foot[cur][None, :], axis=-1) / scale
+            gate = 0.5 + 1.0 * dt[:, None]
+            cost = np.where(dist < gate, dist, 1e6)
+            rows, cols = linear_sum_assignment(cost)
+            for r, c in zip(rows, cols, strict=True):
+                if cost[r, c] < 1e6:
+                    track[cur[c]] = live[r]
+                    last[live[r]] = int(cur[c])
+        for i in cur:
+            if track[i] < 0:
+                track[i] = len(last)
+                last.append(int(i))
+    return track
+
+
+def collapse_static(
+    obs: Observations, min_motion: float = 0.25, min_span_s: float = 3.0
+) -> tuple[Observations, int]:
+    """Keep one observation of each track that never moves (seen over at least ``min_span_s``
+    seconds, its foot point stays within ``min_motion`` statures): repeated views of a
+    standing person, a statue or a poster add no new geometry and must not outweigh the
+    walkers. Returns the observations and how many tracks were static."""
+    keep = np.ones(len(obs), bool)
+    static = 0
+    for t in range(obs.n_tracks):
+        idx = np.flatnonzero(obs.track == t)
+        if len(idx) < 3 or np.ptp(obs.time_s[idx]) < min_span_s:
+            continue
+        foot = obs.foot[idx]
+        scale = np.median(obs.size_px[idx]) / SPAN_RATIO
+        spread = np.linalg.norm(foot - np.median(foot, axis=0), axis=-1).max() / scale
+        if spread < min_motion:
+            static += 1
+            mid = idx[np.argmin(np.linalg.norm(foot - np.median(foot, axis=0), axis=-1))]
+            keep[idx] = False
+            keep[mid] = True
+    return obs.subset(keep), static

@@ -1,0 +1,338 @@
+"""The people-based fit: vertical vanishing point, equal-stature search, robust refinement.
+
+1. **Vertical vanishing point** V: the head-to-ankle lines of upright people meet there. RANSAC
+   over pairs of lines (truncated-quadratic score), then a robust least-squares refinement of V
+   on the sphere of homogeneous points (so a level camera, V at infinity, is no special case).
+   With the principal point at the image centre and square pixels, V fixes the roll and
+   ``f·cot(pitch)``.
+2. **Focal length** by a 1-D search: for each candidate focal the pitch follows from V, every
+   person's stature relative to the camera height follows from their head and ankle rays, and
+   the focal whose statures agree best (smallest robust spread) wins. This is the horizon
+   constraint (equally tall people's heads and feet meet on it) without forming pairs. The
+   camera height is the stature prior over the median relative stature.
+3. **Refinement**: all head, shoulder, hip and ankle points of all observations reprojected,
+   with the focal, pitch, roll and height, every observation's ground point and every person's
+   stature free, the statures tied to the prior (1.70 ± 0.09 m), residuals in units of each
+   point's expected spread and a soft-L1 loss (sitting, bending, cyclists, children and bad
+   keypoints are outliers).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import least_squares, minimize
+from scipy.sparse import lil_matrix
+
+from mtvideo.calibration.geometry import rotations
+from mtvideo.calibration.observations import ANKLES, HEAD, SPAN_RATIO, Observations
+
+#: Relative sideways spread of a person's head-to-ankle line about the true vertical (walking).
+_LEAN_SPREAD = 0.05
+#: Focal lengths searched, as horizontal fields of view (degrees).
+_HFOV_SEARCH = (10.0, 150.0)
+
+
+@dataclass(frozen=True)
+class Fit:
+    """A fitted camera (principal point at the image centre) and its nuisance parameters."""
+
+    focal_px: float
+    pitch_rad: float
+    roll_rad: float
+    height_m: float
+    ground: np.ndarray  # (N, 2) each observation's ground point, self frame
+    stature: np.ndarray  # (n_tracks,) metres
+    inlier: np.ndarray  # (N,) bool: observation agrees with the fit
+    rms_px: float  # RMS reprojection error of the inliers' points
+
+    @property
+    def x0(self) -> np.ndarray:
+        g = [math.log(self.focal_px), self.pitch_rad, self.roll_rad, math.log(self.height_m)]
+        return np.concatenate([g, self.ground[:, 0], self.ground[:, 1], np.log(self.stature)])
+
+
+def _verticality(
+    obs: Observations, image_size: tuple[int, int], focal: np.ndarray, R: np.ndarray
+) -> np.ndarray:
+    """Sideways offset of each head from the line through its ankles and the vertical vanishing
+    point, over the tolerance of a walking body: (C, N) for C candidate cameras (focal (C,),
+    R (C, 3, 3))."""
+    w, h = image_size
+    down = -R[:, 2, :]  # world down in camera coordinates (rows of R are world axes)
+    V = np.c_[down[:, 0] * focal + w / 2 * down[:, 2], down[:, 1] * focal + h / 2 * down[:, 2],
+              down[:, 2]]  # fmt: skip
+    foot, head = obs.foot, obs.head
+    d = head - foot
+    length = np.linalg.norm(d, axis=1)
+    t = V[:, None, :2] - V[:, None, 2:3] * foot[None]
+    cross = d[:, 0] * t[..., 1] - d[:, 1] * t[..., 0]
+    sine = cross / np.maximum(length * np.linalg.norm(t, axis=-1), 1e-12)
+    tol = _LEAN_SPREAD * length + np.hypot(obs.sigma[:, HEAD], obs.sigma[:, ANKLES]) * 0.5
+    return sine * length / tol
+
+
+def relative_statures(
+    obs: Observations, image_size: tuple[int, int], focal: np.ndarray, R: np.ndarray
+) -> np.ndarray:
+    """Each observation's stature over the camera height for C candidate cameras: (C, N), NaN
+    where the rays do not meet a person standing in front of the camera."""
+    w, h = image_size
+
+    def slope(uv: np.ndarray) -> np.ndarray:
+        ray = np.stack(
+            [(uv[:, 0] - w / 2)[None] / focal[:, None], (uv[:, 1] - h / 2)[None] / focal[:, None],
+             np.ones((len(focal), len(uv)))], -1
+        )  # fmt: skip
+        ray = np.einsum("cij,cnj->cni", R, ray)
+        return ray[..., 2] / np.maximum(np.hypot(ray[..., 0], ray[..., 1]), 1e-12)
+
+    a, b = slope(obs.foot), slope(obs.head)
+    ra, rh = obs.ratio[:, ANKLES], obs.ratio[:, HEAD]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        stature = (b - a) / (b * ra - a * rh)
+        dist = (ra * stature - 1.0) / a
+    return np.where((stature > 0) & (dist > 0) & np.isfinite(stature), stature, np.nan)
+
+
+def _grid_scores(obs: Observations, image_size: tuple[int, int], focal, pitch, roll) -> np.ndarray:
+    """Truncated-quadratic score of candidate cameras: heads off the vertical through the
+    ankles, and statures that disagree (equally tall people; 6 % spread)."""
+    focal, pitch, roll = (np.asarray(a, dtype=np.float64).ravel() for a in (focal, pitch, roll))
+    R = rotations(pitch, roll)
+    vert = np.minimum(_verticality(obs, image_size, focal, R) ** 2, 9.0)
+    rel = relative_statures(obs, image_size, focal, R)
+    log_rel = np.log(rel)
+    with warnings.catch_warnings():  # a candidate that sees nobody standing: all NaN
+        warnings.simplefilter("ignore", RuntimeWarning)
+        med = np.nanmedian(log_rel, axis=1, keepdims=True)
+    dev = np.where(np.isfinite(log_rel), ((log_rel - med) / 0.06) ** 2, 9.0)
+    return vert.mean(axis=1) + np.minimum(dev, 9.0).mean(axis=1)
+
+
+def initial_camera(
+    obs: Observations, image_size: tuple[int, int], stature_m: float
+) -> tuple[float, float, float, float]:
+    """(focal, pitch, roll, height): the best camera of a coarse grid, refined by Nelder-Mead
+    on the same score; the height puts the median stature at the prior."""
+    w = image_size[0]
+    if len(obs) > 1500:  # the score is an average: a spread sample is as good
+        obs = obs.subset(np.linspace(0, len(obs) - 1, 1500).astype(int))
+    hfov = np.geomspace(*_HFOV_SEARCH, 18)
+    focal = w / 2 / np.tan(np.radians(hfov) / 2)
+    pitch = np.radians(np.arange(-10.0, 50.1, 2.5))
+    roll = np.radians(np.arange(-12.0, 12.1, 2.0))
+    F, P, Rr = np.meshgrid(focal, pitch, roll, indexing="ij")
+    F, P, Rr = F.ravel(), P.ravel(), Rr.ravel()
+    scores = np.concatenate(
+        [_grid_scores(obs, image_size, F[i : i + 256], P[i : i + 256], Rr[i : i + 256])
+         for i in range(0, len(F), 256)]
+    )  # fmt: skip
+    best = int(np.argmin(scores))
+    start = np.array([math.log(F[best]), P[best], Rr[best]])
+    sol = minimize(
+        lambda x: float(_grid_scores(obs, image_size, math.exp(x[0]), x[1], x[2])[0]),
+        start,
+        method="Nelder-Mead",
+        options={
+            "xatol": 1e-4,
+            "fatol": 1e-6,
+            "initial_simplex": np.vstack([start, start + np.diag([0.1, 0.03, 0.03])]),
+        },
+    )
+    f, pitch0, roll0 = math.exp(sol.x[0]), float(sol.x[1]), float(sol.x[2])
+    rel = relative_statures(obs, image_size, np.array([f]), rotations(pitch0, roll0)[None])[0]
+    height = stature_m / float(np.nanmedian(rel)) if np.isfinite(rel).any() else 3.0
+    return f, pitch0, roll0, height
+
+
+def _initial_ground(
+    obs: Observations, image_size: tuple[int, int], f: float, pitch: float, roll: float, h: float,
+    stature_m: float,
+) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """Ground points (N, 2) from the ankle rays, and which observations have one."""
+    w, hh = image_size
+    R = rotations(pitch, roll)
+    uv = obs.foot
+    ray = np.c_[(uv[:, 0] - w / 2) / f, (uv[:, 1] - hh / 2) / f, np.ones(len(uv))] @ R.T
+    z_foot = obs.ratio[:, ANKLES] * stature_m
+    ok = ray[:, 2] < -1e-4
+    t = np.where(ok, (z_foot - h) / np.where(ok, ray[:, 2], -1.0), 0.0)
+    ground = t[:, None] * ray[:, :2]
+    ok &= np.linalg.norm(ground, axis=1) < 500.0
+    return ground, ok
+
+
+#: Forward offset of each part from the point below the pelvis, in statures, as ``a + b·speed``
+#: (m/s): the face sits in front of the neck and leans with the walk, the swinging ankle trails
+#: (simulator means, ``benchmarks/calibration.py --ratios``).
+PART_OFFSETS = ((0.043, 0.015), (0.010, 0.011), (0.0, 0.0), (-0.019, -0.038))
+#: Below this speed (m/s) the walking direction is unknown and no offset is modelled.
+_MIN_SPEED = 0.3
+
+
+def walking_motion(obs: Observations, ground: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Heading (N, 2) unit vectors and speed (N,) m/s of each observation, from its track's
+    ground points (central differences over neighbours less than 2 s apart; 0 when unknown)."""
+    heading = np.zeros((len(obs), 2))
+    speed = np.zeros(len(obs))
+    for t in range(obs.n_tracks):
+        idx = np.flatnonzero(obs.track == t)
+        if len(idx) < 2:
+            continue
+        idx = idx[np.argsort(obs.time_s[idx])]
+        ts, xy = obs.time_s[idx], ground[idx]
+        for k, i in enumerate(idx):
+            a, b = max(k - 1, 0), min(k + 1, len(idx) - 1)
+            dt = ts[b] - ts[a]
+            if dt <= 0 or dt > 2.0:
+                continue
+            v = (xy[b] - xy[a]) / dt
+            sp = float(np.linalg.norm(v))
+            if sp >= _MIN_SPEED:
+                heading[i] = v / sp
+                speed[i] = min(sp, 1.8)
+    return heading, speed
+
+
+class _Problem:
+    """The refinement's residuals over x = [log f, pitch, roll, log h, X (N), Y (N), log H (T)]."""
+
+    def __init__(
+        self,
+        obs: Observations,
+        image_size: tuple[int, int],
+        stature_m: float,
+        stature_sd: float,
+        heading: np.ndarray | None = None,
+        speed: np.ndarray | None = None,
+    ) -> None:
+        self.n, self.t = len(obs), obs.n_tracks
+        self.cx, self.cy = image_size[0] / 2, image_size[1] / 2
+        self.obs_i, self.part = np.nonzero(obs.mask)
+        self.uv = obs.uv[self.obs_i, self.part]
+        self.sigma = obs.sigma[self.obs_i, self.part]
+        self.ratio = obs.ratio[self.obs_i, self.part]
+        self.track = obs.track[self.obs_i]
+        self.log_prior = math.log(stature_m)
+        self.log_sd = stature_sd / stature_m
+        offsets = np.asarray(PART_OFFSETS)
+        if heading is None or speed is None:
+            heading, speed = np.zeros((self.n, 2)), np.zeros(self.n)
+        sp = speed[self.obs_i]
+        off = (offsets[self.part, 0] + offsets[self.part, 1] * sp) * (sp > 0)
+        self.offset = off[:, None] * heading[self.obs_i]
+
+    def unpack(self, x: np.ndarray):
+        n, t = self.n, self.t
+        return x[:4], x[4 : 4 + n], x[4 + n : 4 + 2 * n], x[4 + 2 * n : 4 + 2 * n + t]
+
+    def project(self, x: np.ndarray) -> np.ndarray:
+        g, X, Y, logH = self.unpack(x)
+        f, pitch, roll, h = math.exp(g[0]), g[1], g[2], math.exp(g[3])
+        R = rotations(pitch, roll)
+        H = np.exp(logH[self.track])
+        P = np.c_[X[self.obs_i], Y[self.obs_i], self.ratio * H - h]
+        P[:, :2] += self.offset * H[:, None]
+        cam = P @ R
+        z = np.maximum(cam[:, 2], 0.05)
+        return np.c_[f * cam[:, 0] / z + self.cx, f * cam[:, 1] / z + self.cy]
+
+    def residuals(self, x: np.ndarray) -> np.ndarray:
+        r = (self.project(x) - self.uv) / self.sigma[:, None]
+        prior = (self.unpack(x)[3] - self.log_prior) / self.log_sd
+        return np.concatenate([r.ravel(), prior])
+
+    def sparsity(self) -> lil_matrix:
+        m = 2 * len(self.obs_i) + self.t
+        A = lil_matrix((m, 4 + 2 * self.n + self.t), dtype=np.int8)
+        rows = np.arange(2 * len(self.obs_i))
+        oi = np.repeat(self.obs_i, 2)
+        tr = np.repeat(self.track, 2)
+        for k in range(4):
+            A[rows, k] = 1
+        A[rows, 4 + oi] = 1
+        A[rows, 4 + self.n + oi] = 1
+        A[rows, 4 + 2 * self.n + tr] = 1
+        prior_rows = 2 * len(self.obs_i) + np.arange(self.t)
+        A[prior_rows, 4 + 2 * self.n + np.arange(self.t)] = 1
+        return A
+
+
+def refine(
+    obs: Observations,
+    image_size: tuple[int, int],
+    x0: np.ndarray,
+    stature_m: float,
+    stature_sd: float,
+    motion: tuple[np.ndarray, np.ndarray] | None = None,
+    max_nfev: int | None = None,
+) -> Fit:
+    """Robust bundle adjustment of the camera, ground points and statures (see the module);
+    ``motion`` (heading, speed) of each observation adds the walking offsets of the parts."""
+    heading, speed = motion if motion is not None else (None, None)
+    prob = _Problem(obs, image_size, stature_m, stature_sd, heading, speed)
+    sol = least_squares(
+        prob.residuals,
+        x0,
+        jac_sparsity=prob.sparsity(),
+        loss="soft_l1",
+        f_scale=1.5,
+        x_scale="jac",
+        method="trf",
+        tr_solver="lsmr",
+        max_nfev=max_nfev,
+        xtol=1e-6,
+        ftol=1e-6,
+    )
+    g, X, Y, logH = prob.unpack(sol.x)
+    err = prob.project(sol.x) - prob.uv
+    norm = np.linalg.norm(err, axis=1) / prob.sigma
+    bad = np.zeros(len(obs))
+    np.add.at(bad, prob.obs_i, norm > 3.0)
+    inlier = bad == 0
+    pts = inlier[prob.obs_i]
+    rms = float(np.sqrt(np.mean(np.sum(err[pts] ** 2, axis=1)))) if pts.any() else math.nan
+    return Fit(
+        focal_px=math.exp(g[0]),
+        pitch_rad=float(g[1]),
+        roll_rad=float(g[2]),
+        height_m=math.exp(g[3]),
+        ground=np.c_[X, Y],
+        stature=np.exp(logH),
+        inlier=inlier,
+        rms_px=rms,
+    )
+
+
+def fit_people(
+    obs: Observations,
+    image_size: tuple[int, int],
+    stature_m: float,
+    stature_sd: float,
+    rng: np.random.Generator,
+) -> tuple[Fit, Observations, tuple[np.ndarray, np.ndarray]]:
+    """Initial camera, a first refinement, the walking motion from its ground points, and the
+    final refinement with the walking offsets; returns the fit, the observations it used and
+    their motion (heading, speed)."""
+    del rng  # the initial grid is deterministic
+    f, pitch, roll, h = initial_camera(obs, image_size, stature_m)
+    ground, ok = _initial_ground(obs, image_size, f, pitch, roll, h, stature_m)
+    obs = obs.subset(ok)
+    ground = ground[ok]
+    x0 = np.concatenate(
+        [[math.log(f), pitch, roll, math.log(h)], ground[:, 0], ground[:, 1],
+         np.full(obs.n_tracks, math.log(stature_m))]
+    )  # fmt: skip
+    first = refine(obs, image_size, x0, stature_m, stature_sd)
+    motion = walking_motion(obs, first.ground)
+    fit = refine(obs, image_size, first.x0, stature_m, stature_sd, motion)
+    return fit, obs, motion
+
+
+def pixel_stature(obs: Observations) -> np.ndarray:
+    """Head-to-ankle size in statures' pixels (for drawing)."""
+    return obs.size_px / SPAN_RATIO
