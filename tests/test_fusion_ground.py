@@ -120,3 +120,44 @@ def test_simulator_uncertainty_is_honest_at_every_distance():
     assert 0.46 <= res["coverage"] <= 0.58
     for name, b in res["bins"].items():
         assert 0.42 <= b["coverage"] <= 0.62, name
+
+
+def test_real_yolo_poses_on_the_example_clip(example_clip, example_camera, shared_data):
+    """Real YOLO11n-pose people on 8 frames of the example clip, placed by ground_position as
+    ``process`` would feed it (undistorted keypoints, the YOLO keypoint rule, the tracker's boxes),
+    against the clip's 3D ground truth; the ankles' midpoint on Z = 0 (the old rule) is worse."""
+    from mtvideo.evaluation.gt3d import read_gt3d
+    from mtvideo.evaluation.matching import match_frames
+    from mtvideo.pose.yolo_backend import YoloPoseEstimator
+    from mtvideo.tracking.poses import detections_from_people
+    from mtvideo.video import open_video
+
+    camera = Camera.from_file(example_camera)
+    gt = read_gt3d(shared_data / "clips" / "campus_walk.gt.txt")
+    gt_boxes = gt.boxes.copy()
+    gt_boxes[:, 2:] += gt_boxes[:, :2]
+    yolo = YoloPoseEstimator(device="cpu")
+    wanted = set(range(5, 150, 20))
+    errs, old_errs, bs = [], [], []
+    with open_video(example_clip) as reader:
+        for frame in reader:
+            if frame.index not in wanted:
+                continue
+            boxes, _, kps = detections_from_people(yolo(frame.image))
+            und = kps.copy()
+            und[..., :2] = camera.undistort_pixels(kps[..., :2])
+            und[kps[..., 2] < 0.5] = 0.0  # YOLO's keypoint rule in process
+            xy, b, ok = ground_position(camera, und, boxes)
+            match = match_frames(np.full(len(boxes), frame.index + 1), boxes, gt.frames, gt_boxes)
+            sel = ok & (match >= 0)
+            truth = gt.xy[match[sel]]
+            errs += list(np.linalg.norm(xy[sel] - truth, axis=1))
+            bs += list(b[sel])
+            ankles = kps[sel][:, fusion.ANKLES, :2].mean(axis=1)
+            old, _ = camera.ground_point(ankles)
+            old_errs += list(np.linalg.norm(old - truth, axis=1))
+    errs, bs = np.asarray(errs), np.asarray(bs)
+    assert len(errs) >= 35
+    assert np.median(errs) <= 0.25 and np.percentile(errs, 90) <= 0.5
+    assert np.median(old_errs) > np.median(errs) + 0.1
+    assert 0.35 <= np.mean(errs <= np.log(2) * bs) <= 0.75
