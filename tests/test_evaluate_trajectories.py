@@ -136,14 +136,17 @@ def test_self_calibrated_run_is_scored_in_the_camera_centred_frame(tmp_path, gt_
     own = Camera.from_file(camera_path)  # the run's (self-calibrated) camera: camera-centred
     summary = {"input": {"fps_used": FPS}, "counts": {"frames": 152},
                "camera": {**own.describe(), "camera_center_world_m": [0, 0, 7.0657],
+                          "source": "self-calibrated from 8 people",
                           "R_world_from_cam": np.eye(3)[[0, 2, 1]].tolist()}}  # fmt: skip
     (tmp_path / "self.summary.json").write_text(json.dumps(summary))
     r = run(csv_path, gt_path, "--camera-truth", camera_path)
     assert r["bev_frame"].startswith("camera-centred")
     assert r["bev_error_m"]["p90"] == pytest.approx(0.0, abs=1e-6)
     assert r["prediction"]["tool"]["ade_m"] == pytest.approx(0.0, abs=1e-6)
-    # scored in the world frame instead, the same rows are tens of metres off
-    assert run(csv_path, gt_path)["bev_error_m"]["median"] > 5.0
+    # scored in the world frame instead, the same rows are tens of metres off, and it says so
+    world = run(csv_path, gt_path)
+    assert world["bev_error_m"]["median"] > 5.0 and "--camera-truth" in world["warning"]
+    assert r["warning"] is None
 
 
 def test_bad_inputs_are_one_line_errors(tmp_path, gt_path):

@@ -12,7 +12,7 @@ from typing import Annotated
 
 import typer
 
-from mtvideo.cli.console import console
+from mtvideo.cli.console import console, err_console
 
 
 class PredictorChoice(StrEnum):
@@ -73,6 +73,8 @@ def evaluate_trajectories_command(
     gt = read_gt3d(ground_truth)
     cam = Camera.from_file(camera_truth) if camera_truth is not None else None
     res = evaluate_trajectories(rows, gt, start_frame=start_frame, fps=fps, camera_truth=cam)
+    if res["warning"]:
+        err_console.print(f"warning: {res['warning']}", markup=False)
     if json_out:
         _print_json(res)
         return

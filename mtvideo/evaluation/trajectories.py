@@ -201,6 +201,16 @@ def evaluate_trajectories(
     self_frame = bool(
         camera_truth is not None and tool_cam is not None and not same_pose(tool_cam, camera_truth)
     )
+    warning = None
+    if (
+        camera_truth is None
+        and tool_cam is not None
+        and (not tool_cam.pose_known or "self" in tool_cam.source.lower())
+    ):
+        warning = (
+            f"the run's camera ({tool_cam.source}) is not a calibration: its BEV is camera-centred "
+            "while the ground truth is in its own world frame; pass --camera-truth CAM.json"
+        )
     # ground truth of the frames the run covered, in the tool's frame numbering and BEV frame
     clip = frames.gt_to_clip(gt.frames)
     keep = (clip >= frames.first) & (clip <= frames.last)
@@ -227,6 +237,7 @@ def evaluate_trajectories(
             "tool_rows": len(tracks),
         },
         "bev_frame": "camera-centred (GT moved by the true pose)" if self_frame else "GT world",
+        "warning": warning,
         "match_iou": MATCH_IOU,
         "matched_rows": int(m.sum()),
         "recall": float(m.sum() / len(gt)),
