@@ -79,7 +79,7 @@ def test_fuse_ground_weights_by_uncertainty():
     geo = np.array([[0.0, 0.0], [0.0, 0.0], [np.nan, np.nan]])
     net = np.array([[3.0, 0.0], [3.0, 0.0], [5.0, 5.0]])
     xy, b = fuse_ground(geo, np.array([0.1, 1.0, np.nan]), np.array([True, True, False]),
-                        net, np.array([1.0, 1.0, 2.0]))  # fmt: skip
+                        net, np.array([1.0, 1.0, 2.0]), b_net_scale=1.0)  # fmt: skip
     # b 0.1 vs 1.0: weights 100 : 1
     assert xy[0, 0] == pytest.approx(3.0 / 101.0)
     assert xy[1, 0] == pytest.approx(1.5)
@@ -161,3 +161,23 @@ def test_real_yolo_poses_on_the_example_clip(example_clip, example_camera, share
     assert np.median(errs) <= 0.25 and np.percentile(errs, 90) <= 0.5
     assert np.median(old_errs) > np.median(errs) + 0.1
     assert 0.35 <= np.mean(errs <= np.log(2) * bs) <= 0.75
+
+
+def test_network_b_scale_makes_kitti_ground_errors_honest(shared_data):
+    """The shipped localizer's b times NET_B_SCALE holds half of its KITTI BEV errors (through
+    the pipeline's 0.15 rule); b alone holds fewer. Fails when a retrained model needs a refit."""
+    import torch
+
+    from mtvideo.model import load_model
+    from mtvideo.model.batches import prepare
+    from mtvideo.model.convert import from_kitti_json
+    from mtvideo.model.evaluate import apply_keypoint_rule, localization_errors
+
+    torch.set_num_threads(1)
+    mt = load_model(None)
+    data = apply_keypoint_rule(from_kitti_json(shared_data / "kitti_pifpaf" / "train.json"), 0.15)
+    bev, *_, b, _ = localization_errors(mt, prepare(data, mt.localizer.config.zero_missing))
+    _, fused_b = fuse_ground(np.full((len(b), 2), np.nan), np.full(len(b), np.nan),
+                             np.zeros(len(b), bool), np.zeros((len(b), 2)), b)  # fmt: skip
+    assert 0.45 <= np.mean(bev <= np.log(2) * fused_b) <= 0.55
+    assert np.mean(bev <= np.log(2) * b) < 0.42

@@ -201,20 +201,29 @@ def ground_position(
     return xy, sigma, usable
 
 
+#: the shipped localizer's b is overconfident for the ground position: this factor makes half of
+#: its BEV errors on KITTI train.json (through the 0.15 keypoint rule) lie within b ln 2 (fitted
+#: there: median(e / b) / ln 2 = 1.35); on the example clip it gives coverage 0.486 (from 0.337).
+#: Refit after retraining the localizer (tests/test_fusion_ground.py checks it).
+NET_B_SCALE = 1.35
+
+
 def fuse_ground(
     xy_geo: np.ndarray,
     sigma_geo: np.ndarray,
     usable: np.ndarray,
     xy_net: np.ndarray,
     b_net: np.ndarray,
+    b_net_scale: float = NET_B_SCALE,
 ) -> tuple[np.ndarray, np.ndarray]:
     """One ground position (N, 2) and Laplace scale b (N,) from the feet and the network.
 
-    Inverse-variance weighting of the two positions (a Laplace of scale b has variance 2b²);
+    ``b_net`` (the localizer's ``sigma_m``) is first multiplied by ``b_net_scale``. Then
+    inverse-variance weighting of the two positions (a Laplace of scale b has variance 2b²);
     where the feet are not usable, or either input is not finite, the usable one is kept as is.
     """
     xy_net = np.asarray(xy_net, dtype=np.float64)
-    b_net = np.asarray(b_net, dtype=np.float64)
+    b_net = b_net_scale * np.asarray(b_net, dtype=np.float64)
     xy = xy_net.copy()
     b = b_net.copy()
     geo_ok = (
