@@ -4,10 +4,8 @@
 
 Inference is what the pipeline does per frame: ``localize`` (4 observed steps of 17 keypoints,
 causal) then ``predict`` (4 -> 6 steps) for B tracks, with the shipped weights, in float32 and
-in bfloat16 (``load_model(..., precision="bf16")``), through the lean engine the inference API
-uses (:mod:`mtvideo.model.lean`) and through the nn.Modules themselves (``mt.lean = False``).
-Times are the median over ``--repeats`` after a warm-up, and the best repeat; the two paths
-alternate in rounds so that drifts of the machine's speed hit both alike. Training throughput
+in bfloat16 (``load_model(..., precision="bf16")``). Times are the median over ``--repeats`` after
+a warm-up, and the best repeat. Training throughput
 is sequences/s of stage L (batch 512 as released), stage T (batch 32; the frozen localizer's
 estimates are computed once, outside the timing) and stage LT (batch 32, both modules) on the
 toy dataset.
@@ -23,41 +21,29 @@ from dataclasses import replace
 import numpy as np
 import torch
 
-ROUNDS = 5
 
-
-def time_inference(mt, data, batch: int, repeats: int, paths) -> dict[str, dict[str, float]]:
-    """Per path ("lean", "modules"): median and best time (ms) of localize, predict and both,
-    for ``batch`` tracks, the paths taking turns in ``ROUNDS`` rounds."""
+def time_inference(mt, data, batch: int, repeats: int) -> dict[str, float]:
+    """Median and best time (ms) of localize, predict and both, for ``batch`` tracks."""
     idx = np.arange(batch) % len(data)
     kps, K = data.keypoints[idx, :4], data.K[idx]
-    times = {p: ([], [], []) for p in paths}
-    per_round = max(1, repeats // ROUNDS)
-    for _ in range(ROUNDS):
-        for path in paths:
-            mt.lean = path == "lean"
-            for _ in range(3):
-                mt.predict(mt.localize(kps, K).xyz_cam[..., [0, 2]])
-            loc_t, pred_t, tot_t = times[path]
-            for _ in range(per_round):
-                t0 = time.perf_counter()
-                loc = mt.localize(kps, K)
-                t1 = time.perf_counter()
-                mt.predict(loc.xyz_cam[..., [0, 2]])
-                t2 = time.perf_counter()
-                loc_t.append(t1 - t0)
-                pred_t.append(t2 - t1)
-                tot_t.append(t2 - t0)
-    mt.lean = True
+    for _ in range(3):
+        mt.predict(mt.localize(kps, K).xyz_cam[..., [0, 2]])
+    loc_t, pred_t, tot_t = [], [], []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        loc = mt.localize(kps, K)
+        t1 = time.perf_counter()
+        mt.predict(loc.xyz_cam[..., [0, 2]])
+        t2 = time.perf_counter()
+        loc_t.append(t1 - t0)
+        pred_t.append(t2 - t1)
+        tot_t.append(t2 - t0)
     med = statistics.median
     return {
-        path: {
-            "loc": med(loc_t) * 1e3,
-            "pred": med(pred_t) * 1e3,
-            "total": med(tot_t) * 1e3,
-            "best": min(tot_t) * 1e3,
-        }
-        for path, (loc_t, pred_t, tot_t) in times.items()
+        "loc": med(loc_t) * 1e3,
+        "pred": med(pred_t) * 1e3,
+        "total": med(tot_t) * 1e3,
+        "best": min(tot_t) * 1e3,
     }
 
 
@@ -82,9 +68,6 @@ def main() -> None:
     parser.add_argument(
         "--precision", nargs="+", default=["fp32", "bf16"], choices=["fp32", "bf16"]
     )
-    parser.add_argument(
-        "--paths", nargs="+", default=["lean", "modules"], choices=["lean", "modules"]
-    )
     parser.add_argument("--train-batches", type=int, default=3, help="batches per training run")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
@@ -98,23 +81,30 @@ def main() -> None:
     data = make_toy_dataset(64, seed=0)
     title = f"MonoTransmotion inference (localize + predict), CPU, {args.threads} threads"
     table = Table(title=title)
-    cols = ("precision", "path", "tracks", "localize (ms)", "predict (ms)", "total (ms)",
-            "best (ms)", "per track (ms)")  # fmt: skip
+    cols = (
+        "precision",
+        "tracks",
+        "localize (ms)",
+        "predict (ms)",
+        "total (ms)",
+        "best (ms)",
+        "per track (ms)",
+    )
     for col in cols:
         table.add_column(col, justify="right")
     for precision in args.precision:
         mt = load_model(None, precision=precision)
         for b in args.batches:
-            results = time_inference(mt, data, b, args.repeats, args.paths)
-            for path, r in results.items():
-                cells = [r["loc"], r["pred"], r["total"], r["best"]]
-                total = f"{r['total'] / b:.3f}"
-                table.add_row(precision, path, str(b), *(f"{c:.2f}" for c in cells), total)
-            table.add_section()
+            r = time_inference(mt, data, b, args.repeats)
+            cells = [r["loc"], r["pred"], r["total"], r["best"]]
+            total = f"{r['total'] / b:.3f}"
+            table.add_row(precision, str(b), *(f"{c:.2f}" for c in cells), total)
     console = Console(width=max(Console().width, 120))
     console.print(table)
-    console.print("times are medians over the repeats; 'best' is the fastest repeat (the one "
-                  "least disturbed by other processes)")  # fmt: skip
+    console.print(
+        "times are medians over the repeats; 'best' is the fastest repeat (the one "
+        "least disturbed by other processes)"
+    )
 
     train_table = Table(title="Training throughput, CPU (toy data, released batch sizes)")
     for col in ("stage", "batch", "sequences/s"):

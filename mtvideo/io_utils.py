@@ -7,11 +7,19 @@ complete, so an interrupted run never leaves a half-written file under the final
 from __future__ import annotations
 
 import contextlib
+import glob
+import hashlib
 import os
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Literal
+
+
+def file_digest(path: str | Path, algorithm: str = "sha256") -> str:
+    """Hex digest of a file's content, read in chunks."""
+    with open(path, "rb") as fh:
+        return hashlib.file_digest(fh, algorithm).hexdigest()
 
 
 def _umask() -> int:
@@ -27,12 +35,23 @@ def temp_beside(path: str | Path, suffix: str = "") -> Path:
     ``0o666 & ~umask`` once renamed into place.
     """
     path = Path(path)
-    fd, name = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".part{suffix}", dir=path.parent)
+    # the whole final name in the prefix: leftovers of ``clip.tracks.csv`` never match those of
+    # ``clip.b.tracks.csv`` (see :func:`remove_leftovers`)
+    fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=f".part{suffix}", dir=path.parent)
     try:
         os.fchmod(fd, 0o666 & ~_umask())
     finally:
         os.close(fd)
     return Path(name)
+
+
+def remove_leftovers(paths: list[Path]) -> None:
+    """Delete the temporary files that interrupted writes of exactly these ``paths`` left."""
+    for path in paths:
+        if path.parent.is_dir():
+            for part in path.parent.glob(f".{glob.escape(path.name)}.*.part*"):
+                with contextlib.suppress(OSError):
+                    part.unlink()
 
 
 @contextlib.contextmanager

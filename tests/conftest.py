@@ -30,3 +30,18 @@ def example_clip() -> Path:
 @pytest.fixture(scope="session")
 def example_camera() -> Path:
     return EXAMPLES / "campus_walk.camera.json"
+
+
+@pytest.fixture(scope="session")
+def short_poses(tmp_path_factory, example_clip) -> Path:
+    """Real YOLO11n-pose poses of the example clip's first 3 s (21 frames), for tests of the stages
+    after the pose network (``process --poses``)."""
+    from typer.testing import CliRunner
+
+    from mtvideo.cli import app
+
+    out = tmp_path_factory.mktemp("short_poses") / "campus_walk.poses.jsonl"
+    args = ["poses", str(example_clip), "-o", str(out), "--pose", "yolo", "--end", "3"]
+    result = CliRunner().invoke(app, args, catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    return out

@@ -10,7 +10,7 @@ from typer.testing import CliRunner
 
 from mtvideo.cli import app
 from mtvideo.model.evaluate import apply_keypoint_rule, best_scale
-from mtvideo.pipeline.process import MODEL_KP_THRESHOLD
+from mtvideo.pose.base import model_keypoint_threshold
 
 runner = CliRunner()
 
@@ -36,7 +36,7 @@ def test_kitti_is_scored_through_the_pipeline_rule(shared_data, tmp_path):
     res = runner.invoke(app, [*base, str(out_all), "--all-keypoints"], terminal_width=200)
     assert res.exit_code == 0, res.output
     rule, every = json.loads(out_rule.read_text()), json.loads(out_all.read_text())
-    assert rule["kp_threshold"] == MODEL_KP_THRESHOLD["openpifpaf"]
+    assert rule["kp_threshold"] == model_keypoint_threshold("openpifpaf")
     assert rule["keypoint_rule"] == "openpifpaf" and every["keypoint_rule"] == "all"
     r, a = rule["overall"], every["overall"]
     assert r["loc_frames"] == a["loc_frames"] == 331

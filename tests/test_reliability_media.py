@@ -74,11 +74,6 @@ def test_writer_starts_at_zero_and_keeps_constant_rate_without_times(tmp_path):
     assert _frame_times(late) == pytest.approx([0.0, 0.1, 0.5], abs=1e-3)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=AssertionError,
-    reason="the pipeline's MP4 sink must pass frame.time_s to VideoWriter.write (pipeline owner)",
-)
 def test_process_keeps_variable_frame_times(tmp_path):
     src = _write_vfr(tmp_path / "vfr.mp4", VFR_TIMES, size=(96, 64))
     out = tmp_path / "out"

@@ -5,7 +5,6 @@ Models are loaded once per process and reused for every video it runs.
 
 from __future__ import annotations
 
-import contextlib
 import logging
 import time
 import traceback
@@ -14,7 +13,6 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from mtvideo.batch.discover import VideoJob
-from mtvideo.batch.manifest import Manifest, file_sha256, manifest_path, write_manifest
 from mtvideo.errors import MtvideoError
 
 log = logging.getLogger(__name__)
@@ -60,14 +58,6 @@ def _models(settings) -> object:
     return _MODELS[key]
 
 
-def remove_stale_parts(out_dir: Path, stem: str) -> None:
-    """Delete temporary files an interrupted run of this video left behind."""
-    if out_dir.is_dir():
-        for part in out_dir.glob(f".{stem}.*.part*"):
-            with contextlib.suppress(OSError):
-                part.unlink()
-
-
 def run_job(
     job: VideoJob,
     settings_dict: dict,
@@ -76,26 +66,15 @@ def run_job(
     versions: dict,
     progress: Callable[[int, int], None] | None = None,
 ) -> JobResult:
-    """Process one video and write its manifest; errors become a ``failed`` result."""
-    from mtvideo.pipeline import output_paths, process_video
+    """Process one video (its manifest is part of its output set); errors become a ``failed``
+    result. ``settings_sha256`` and ``versions`` are what the batch compared the manifest with."""
+    from mtvideo.pipeline import process_video
 
     out_dir = Path(out_root) / job.rel.parent
     t0 = time.perf_counter()
     try:
         settings = settings_for(settings_dict, out_dir)
-        remove_stale_parts(out_dir, job.path.stem)
-        input_sha = file_sha256(job.path) if job.path.is_file() else ""
         result = process_video(job.path, settings, _models(settings), progress)
-        paths = output_paths(job.path, settings)
-        outputs = {p.name: p.stat().st_size for p in paths.values()}
-        manifest = Manifest(
-            input_size=job.path.stat().st_size,
-            input_sha256=input_sha,
-            settings_sha256=settings_sha256,
-            versions=versions,
-            outputs=outputs,
-        )
-        write_manifest(manifest_path(paths["summary"]), manifest)
         return JobResult(job.name, "done", result.frames, result.tracks,
                          time.perf_counter() - t0, "", str(out_dir))  # fmt: skip
     except MtvideoError as exc:

@@ -1,10 +1,10 @@
 """Per-video manifests: what makes a finished output reusable on a re-run.
 
-The manifest (``<stem>.manifest.json``) is written last, after every other output of the video has
-been renamed into place. It records the input's size and SHA-256, a hash of the settings that
-change the outputs, the versions involved and each output's size. A re-run skips a video only when
-all of that still matches; anything else (changed input, other settings, new version, an output
-missing or of another size, no manifest because the run was interrupted) is processed again.
+The manifest (``<stem>.manifest.json``) is the last file of a video's output set (see
+:mod:`mtvideo.pipeline.outputs`). It records the input's size and SHA-256, a hash of the settings
+that change the outputs, the versions involved and each output's size. A re-run skips a video only
+when all of that still matches; anything else (changed input, other settings, new version, an
+output missing or of another size, no manifest because the run was interrupted) is redone.
 """
 
 from __future__ import annotations
@@ -13,23 +13,36 @@ import hashlib
 import json
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from mtvideo.io_utils import atomic_open
+from mtvideo import __version__
+from mtvideo.io_utils import atomic_open, file_digest
+
+if TYPE_CHECKING:
+    from mtvideo.pipeline.settings import ProcessSettings
 
 MANIFEST_VERSION = 1
 
 
-def file_sha256(path: Path, chunk: int = 1 << 20) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as fh:
-        while block := fh.read(chunk):
-            digest.update(block)
-    return digest.hexdigest()
+def file_sha256(path: Path) -> str:
+    return file_digest(path)
+
+
+def versions_for(settings: ProcessSettings) -> dict:
+    """Versions that make outputs differ: mtvideo, the MonoTransmotion weights, the pose backend."""
+    from mtvideo.paths import PACKAGE_WEIGHTS
+
+    model = settings.model
+    if model is None:
+        shipped = sorted(PACKAGE_WEIGHTS.glob("*.pt")) if PACKAGE_WEIGHTS.is_dir() else []
+        model = shipped[0] if shipped else None
+    model_sha = file_sha256(Path(model)) if model is not None and Path(model).is_file() else None
+    return {"mtvideo": __version__, "model_sha256": model_sha, "pose": settings.pose}
 
 
 def settings_hash(settings: dict) -> str:
-    """Hash of the settings that change the outputs (the output folder does not)."""
-    relevant = {k: v for k, v in settings.items() if k != "output_dir"}
+    """Hash of the settings that change the outputs (``ProcessSettings.manifest_dict``)."""
+    relevant = {k: v for k, v in settings.items() if k not in ("output_dir", "extra")}
     return hashlib.sha256(json.dumps(relevant, sort_keys=True, default=str).encode()).hexdigest()
 
 

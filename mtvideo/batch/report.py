@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+import contextlib
 import csv
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from mtvideo.batch.discover import VideoJob, output_stem
 from mtvideo.batch.job import JobResult
 from mtvideo.io_utils import atomic_open, atomic_path
+
+if TYPE_CHECKING:
+    from mtvideo.pipeline.settings import ProcessSettings
 
 REPORT_COLUMNS = ("video", "status", "frames", "people", "seconds", "error")
 
@@ -21,50 +26,61 @@ def write_report(path: Path, results: list[JobResult]) -> None:
 
 
 def write_combined(
-    out_root: Path, jobs: list[VideoJob], results: list[JobResult], formats: tuple[str, ...]
+    out_root: Path, jobs: list[VideoJob], results: list[JobResult], settings: ProcessSettings
 ) -> dict[str, Path]:
-    """Concatenate the per-video tables of every complete video, with a leading ``video`` column.
+    """Every combined table of the sink registry (``all_tracks.csv``, ...) over the complete
+    videos, each with a leading ``video`` column; a table this run does not write is removed, so
+    the combined tables always agree with the per-video ones."""
+    from mtvideo.pipeline.sinks import sink_specs
 
-    Streams one video at a time, so memory stays that of the largest video.
-    """
+    ok = [job for job, r in zip(jobs, results, strict=True) if r.status in ("done", "skipped")]
+    written: dict[str, Path] = {}
+    for spec in sink_specs():
+        if spec.combined is None:
+            continue
+        target = out_root / spec.combined
+        if not ok or not spec.enabled(settings):
+            with contextlib.suppress(FileNotFoundError):
+                target.unlink()
+            continue
+        sources = [(job.name, out_root / f"{output_stem(job)}{spec.suffix}") for job in ok]
+        combine = _combine_parquet if target.suffix == ".parquet" else _combine_csv
+        combine(target, sources)
+        written[spec.key] = target
+    return written
+
+
+def _combine_parquet(target: Path, sources: list[tuple[str, Path]]) -> None:
+    """Streams one video at a time, so memory stays that of the largest video."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    ok = [(job, r) for job, r in zip(jobs, results, strict=True) if r.status in ("done", "skipped")]
-    written: dict[str, Path] = {}
-    if not ok:
-        return written
-    if "parquet" in formats:
-        target = out_root / "all_tracks.parquet"
-        with atomic_path(target) as tmp:
-            writer = None
-            try:
-                for job, _ in ok:
-                    table = pq.read_table(out_root / f"{output_stem(job)}.tracks.parquet")
-                    table = table.add_column(0, "video", pa.array([job.name] * table.num_rows))
-                    if writer is None:
-                        writer = pq.ParquetWriter(str(tmp), table.schema, compression="zstd")
-                    writer.write_table(table)
-            finally:
-                if writer is not None:
-                    writer.close()
-        written["parquet"] = target
-    if "csv" in formats:
-        target = out_root / "all_tracks.csv"
-        with atomic_open(target) as out:
-            header_done = False
-            for job, _ in ok:
-                src = out_root / f"{output_stem(job)}.tracks.csv"
-                with open(src, encoding="utf-8") as fh:
-                    header = fh.readline().rstrip("\n")
-                    if not header_done:
-                        out.write("video," + header + "\n")
-                        header_done = True
-                    name = _csv_field(job.name)
-                    for line in fh:
-                        out.write(f"{name},{line}")
-        written["csv"] = target
-    return written
+    with atomic_path(target) as tmp:
+        writer = None
+        try:
+            for name, src in sources:
+                table = pq.read_table(src)
+                table = table.add_column(0, "video", pa.array([name] * table.num_rows))
+                if writer is None:
+                    writer = pq.ParquetWriter(str(tmp), table.schema, compression="zstd")
+                writer.write_table(table)
+        finally:
+            if writer is not None:
+                writer.close()
+
+
+def _combine_csv(target: Path, sources: list[tuple[str, Path]]) -> None:
+    with atomic_open(target) as out:
+        header_done = False
+        for name, src in sources:
+            with open(src, encoding="utf-8") as fh:
+                header = fh.readline().rstrip("\n")
+                if not header_done:
+                    out.write("video," + header + "\n")
+                    header_done = True
+                field = _csv_field(name)
+                for line in fh:
+                    out.write(f"{field},{line}")
 
 
 def _csv_field(text: str) -> str:

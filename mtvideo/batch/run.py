@@ -9,10 +9,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from mtvideo import __version__
 from mtvideo.batch.discover import VideoJob, discover
 from mtvideo.batch.job import JobResult, run_job
-from mtvideo.batch.manifest import file_sha256, is_complete, manifest_path, settings_hash
+from mtvideo.batch.manifest import is_complete, manifest_path, settings_hash, versions_for
 from mtvideo.errors import InputError
 from mtvideo.pipeline.process import output_paths
 from mtvideo.pipeline.settings import ProcessSettings
@@ -38,18 +37,6 @@ class BatchResult:
 def default_jobs() -> int:
     """One worker per core (each pose network then gets one thread)."""
     return max(1, os.cpu_count() or 1)
-
-
-def versions_for(settings: ProcessSettings) -> dict:
-    """Versions that make outputs differ: mtvideo, the MonoTransmotion weights, the pose backend."""
-    from mtvideo.paths import PACKAGE_WEIGHTS
-
-    model = settings.model
-    if model is None:
-        shipped = sorted(PACKAGE_WEIGHTS.glob("*.pt")) if PACKAGE_WEIGHTS.is_dir() else []
-        model = shipped[0] if shipped else None
-    model_sha = file_sha256(Path(model)) if model is not None and Path(model).is_file() else None
-    return {"mtvideo": __version__, "model_sha256": model_sha, "pose": settings.pose}
 
 
 def check_jobs(jobs: int | None) -> None:
@@ -89,7 +76,7 @@ def run_batch(
         raise InputError(f"no video files found in {', '.join(map(str, inputs))}")
     settings_dict = settings.as_dict()
     settings_dict.pop("extra", None)
-    sha = settings_hash(settings_dict)
+    sha = settings_hash(settings.manifest_dict())  # as each video's manifest records it
     versions = versions_for(settings)
 
     results: list[JobResult | None] = [None] * len(found)
@@ -137,7 +124,7 @@ def run_batch(
 
     report = out_root / "batch_report.csv"
     write_report(report, final)
-    combined = write_combined(out_root, found, final, settings.formats)
+    combined = write_combined(out_root, found, final, settings)
     return BatchResult(found, final, report, combined, time.perf_counter() - t0)
 
 

@@ -398,10 +398,10 @@ def evaluate_command(
     if predictor is not PredictorKind.model:
         rule = build_model(predictor=predictor.value).predictor
         mt = MonoTransmotion(mt.localizer, rule).eval()
-    from mtvideo.pipeline.process import MODEL_KP_THRESHOLD
+    from mtvideo.pose.base import model_keypoint_threshold
 
     dataset = load_data(data, split)
-    threshold = None if all_keypoints else MODEL_KP_THRESHOLD[backend.value]
+    threshold = None if all_keypoints else model_keypoint_threshold(backend.value)
     result = evaluate(mt, dataset, batch_size=batch_size, kp_threshold=threshold)
     rule = "every keypoint" if threshold is None else f"keypoints ≥ {threshold:g} confidence"
     title = f"{data} ({dataset.seq_len}-step sequences, {len(dataset)}; {rule})"

@@ -69,6 +69,36 @@ def process(
             help="Fuse the learned distance with the feet on the ground (needs --camera)."
         ),
     ] = _D.ground_fusion,
+    complete_tracks: Annotated[
+        bool,
+        typer.Option(
+            help="Offline: output a confirmed track's frames from its birth, not its confirmation."
+        ),
+    ] = _D.complete_tracks,
+    interpolate_gap: Annotated[
+        float,
+        typer.Option(help="Offline: bridge a track's gaps up to this long, in seconds (0: off)."),
+    ] = _D.interpolate_gap_s,
+    self_calibration: Annotated[
+        bool,
+        typer.Option(
+            help="Without --camera, estimate the camera from the people in the video "
+            "(--no-self-calibration: the level default camera of --hfov and --height)."
+        ),
+    ] = _D.self_calibration,
+    stature_m: Annotated[
+        float, typer.Option(help="Mean stature of the people, for self-calibration (m).")
+    ] = _D.stature_m,
+    analysis_fps: Annotated[
+        float,
+        typer.Option(
+            help="Analyse frames at about this rate (0: every frame); the MP4 keeps every frame."
+        ),
+    ] = _D.analysis_fps,
+    kp_threshold: Annotated[
+        float | None,
+        typer.Option(help="Keypoint confidence the model needs (default: the pose backend's)."),
+    ] = _D.keypoint_threshold,
     jobs: Annotated[
         int | None, typer.Option(help="Parallel workers for folders (default: one per core).")
     ] = None,
@@ -109,6 +139,12 @@ def process(
         appearance=appearance,
         cmc=cmc,
         ground_fusion=ground_fusion,
+        complete_tracks=complete_tracks,
+        interpolate_gap_s=interpolate_gap,
+        self_calibration=self_calibration,
+        stature_m=stature_m,
+        analysis_fps=analysis_fps,
+        keypoint_threshold=kp_threshold,
     )
     single = (
         len(videos) == 1
@@ -121,7 +157,7 @@ def process(
 
         resolve_device(device)  # the check `mtvideo poses` makes, before any model loads
     if single:
-        _process_one(videos[0], settings)
+        _process_one(videos[0], settings, force)
         return
     if output is None:
         if len(videos) == 1 and videos[0].is_dir():
@@ -140,9 +176,13 @@ def process(
     raise typer.Exit(code)
 
 
-def _process_one(path: Path, settings: ProcessSettings) -> None:
+def _process_one(path: Path, settings: ProcessSettings, force: bool) -> None:
     from mtvideo.pipeline import process_video
+    from mtvideo.pipeline.outputs import outputs_current
 
+    if not force and path.is_file() and outputs_current(path, settings)[0]:
+        console.print(f"{path.name}: outputs are complete and up to date (--force redoes them)")
+        return
     results = []
     bar = progress_bar("frames  {task.fields[fps]} fps")
     task = bar.add_task(path.name, total=None, fps="–")

@@ -16,7 +16,6 @@ from torch import nn
 
 from mtvideo.model.baselines import ConstantVelocity, KalmanPredictor, MonoLocoMLP
 from mtvideo.model.geometry import cam_to_world, normalize_keypoints
-from mtvideo.model.lean import engine_for, submodules
 from mtvideo.model.localizer import Localizer, decode
 from mtvideo.model.predictor import Predictor
 
@@ -54,9 +53,8 @@ class Localization:
 @contextlib.contextmanager
 def _eval_mode(module: nn.Module | None):
     """Inference in eval mode, restoring the caller's modes after. A model that is already in
-    eval mode (the usual case) is left alone; None (a lean engine, which is eval-mode by
-    construction) needs nothing."""
-    training = [m for m in submodules(module) if m.training] if module is not None else []
+    eval mode (the usual case) is left alone."""
+    training = [m for m in module.modules() if m.training] if module is not None else []
     if not training:
         yield
         return
@@ -81,19 +79,6 @@ class MonoTransmotion(nn.Module):
         super().__init__()
         self.localizer = localizer
         self.predictor = predictor
-        #: run inference through :mod:`mtvideo.model.lean` (same results, faster on the CPU);
-        #: False runs the nn.Modules themselves (for comparison)
-        self.lean = True
-
-    def _runner(self, module: nn.Module, inference: bool = False):
-        """What computes ``module``'s forward: its lean engine when nothing needs gradients and
-        eval behaviour is wanted (always so in the inference API, ``inference``), else the
-        module itself."""
-        if self.lean and (inference or (not module.training and not torch.is_grad_enabled())):
-            engine = engine_for(module)
-            if engine is not None:
-                return engine
-        return module
 
     @property
     def localizer_kind(self) -> str:
@@ -153,7 +138,7 @@ class MonoTransmotion(nn.Module):
 
     def predict_relative(self, obs_world_xy: torch.Tensor, _predictor=None) -> torch.Tensor:
         """(B, obs, 2) world -> (B, pred, 2) world; relative to the last observed step inside."""
-        predictor = self._runner(self.predictor) if _predictor is None else _predictor
+        predictor = self.predictor if _predictor is None else _predictor
         anchor = obs_world_xy[:, -1:]
         return predictor(obs_world_xy - anchor).to(anchor.dtype) + anchor
 
@@ -161,7 +146,7 @@ class MonoTransmotion(nn.Module):
         """Causal raw outputs for sequences of any length (sliding window past ``seq_len``)."""
         L = self.localizer.config.seq_len
         B, T, _ = x.shape
-        localizer = self._runner(self.localizer) if _localizer is None else _localizer
+        localizer = self.localizer if _localizer is None else _localizer
         if L <= 0 or T <= L:
             return localizer(x, valid)
         head = localizer(x[:, :L], valid[:, :L])
@@ -191,8 +176,8 @@ class MonoTransmotion(nn.Module):
             n = _as_tensor(lengths, torch.int64).reshape(B)
             valid = torch.arange(T)[None] < n[:, None]
         dev = self.device
-        run = self._runner(self.localizer, inference=True)
-        with torch.inference_mode(), _eval_mode(run if run is self.localizer else None):
+        run = self.localizer
+        with torch.inference_mode(), _eval_mode(run):
             kps = torch.nan_to_num(kps) * valid[..., None, None]
             x = self.inputs(kps.to(dev), Kt.to(dev))
             d = decode(self.localize_raw(x, valid.to(dev), run))
@@ -218,8 +203,8 @@ class MonoTransmotion(nn.Module):
             raise ValueError(
                 f"obs_world_xy must have shape (B, {self.obs_len}, 2), got {tuple(obs.shape)}"
             )
-        run = self._runner(self.predictor, inference=True)
-        with torch.inference_mode(), _eval_mode(run if run is self.predictor else None):
+        run = self.predictor
+        with torch.inference_mode(), _eval_mode(run):
             return self.predict_relative(obs.to(self.device), run).float().cpu().numpy()
 
 

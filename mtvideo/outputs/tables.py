@@ -37,19 +37,32 @@ class _AtomicSink:
             raise ValueError(f"columns of unequal length {sorted(lengths)}")
         return lengths.pop()
 
+    @property
+    def temp_path(self) -> Path:
+        """Where the table is written until :meth:`commit`."""
+        return self._tmp
+
     def close(self) -> None:
+        """Finish the file and move it into place."""
+        self.finish()
+        self.commit()
+
+    def finish(self) -> None:
+        """Write what is pending and close the temporary file (not yet renamed)."""
         if self._done:
             return
         self._done = True
         self._finish()
+
+    def commit(self) -> None:
         os.replace(self._tmp, self.path)
 
     def abort(self) -> None:
-        if self._done:
-            return
-        self._done = True
-        with contextlib.suppress(Exception):
-            self._finish()
+        """Discard the file, also when finished but not committed."""
+        if not self._done:
+            self._done = True
+            with contextlib.suppress(Exception):
+                self._finish()
         with contextlib.suppress(FileNotFoundError):
             self._tmp.unlink()
 

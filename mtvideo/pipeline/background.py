@@ -1,4 +1,4 @@
-"""Background stages of the pipeline: a decoder that reads ahead and a renderer that writes behind.
+"""Background threads of the pipeline: a decoder that reads ahead and a renderer that writes behind.
 
 Both run in threads with bounded queues, so decoding, inference and encoding overlap while memory
 stays bounded. An error in either is handed to the main loop, which stops everything and re-raises
@@ -7,6 +7,7 @@ it; the main loop's own errors stop them too (:meth:`close`).
 
 from __future__ import annotations
 
+import contextlib
 import queue
 import threading
 import time
@@ -28,8 +29,9 @@ class ReadAhead:
         self._queue: queue.Queue = queue.Queue(maxsize=depth)
         self._stop = threading.Event()
         self.busy_s = 0.0
-        self._thread = threading.Thread(target=self._run, args=(source,), daemon=True,
-                                        name="mtvideo-decode")  # fmt: skip
+        self._thread = threading.Thread(
+            target=self._run, args=(source,), daemon=True, name="mtvideo-decode"
+        )
         self._thread.start()
 
     def _put(self, item: Any) -> bool:
@@ -70,6 +72,12 @@ class ReadAhead:
         self._stop.set()
         self._thread.join(timeout=5)
 
+    def __enter__(self) -> ReadAhead:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
 
 class WriteBehind:
     """Run ``work(item)`` in a thread for each submitted item, in order."""
@@ -109,8 +117,10 @@ class WriteBehind:
             raise self._error
 
     def close(self) -> None:
-        """Stop without waiting for the rest (after a failure elsewhere)."""
+        """Stop without waiting for the rest (after a failure elsewhere); gives up after 10 s
+        on work that hangs, never blocking on a full queue."""
         if self._thread.is_alive():
             self._error = self._error or RuntimeError("stopped")
-            self._queue.put(_END)
+            with contextlib.suppress(queue.Full):
+                self._queue.put(_END, timeout=10)
             self._thread.join(timeout=10)

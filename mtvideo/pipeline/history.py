@@ -33,14 +33,24 @@ class TrackHistory:
         fps: the video's frame rate (sets the nearest-frame tolerance).
         max_gap_s: the longest gap between two observations that is bridged by interpolation.
         forget_after_s: tracks not seen for this long are dropped.
+        steps: steps per window (the model's observed length).
+
+    Any (K, 3) rows of x, y, confidence can be kept, e.g. (1, 3) ground positions.
     """
 
-    def __init__(self, fps: float, max_gap_s: float = 0.75, forget_after_s: float = 5.0) -> None:
+    def __init__(
+        self,
+        fps: float,
+        max_gap_s: float = 0.75,
+        forget_after_s: float = 5.0,
+        steps: int = OBS_STEPS,
+    ) -> None:
         self.fps = float(fps)
         self.tolerance_s = 0.5 / self.fps + 1e-6
         self.max_gap_s = max_gap_s
         self.forget_after_s = forget_after_s
-        self.horizon_s = STEP_S * (OBS_STEPS - 1) + max_gap_s + 1.0 / self.fps
+        self.steps = steps
+        self.horizon_s = STEP_S * (steps - 1) + max_gap_s + 1.0 / self.fps
         self._tracks: dict[int, _Track] = {}
 
     def __len__(self) -> int:
@@ -66,18 +76,18 @@ class TrackHistory:
             del self._tracks[tid]
 
     def window(self, track_id: int, now_s: float) -> tuple[np.ndarray, int]:
-        """(4, 17, 3) keypoints of the steps ending at ``now_s`` and how many are valid.
+        """(steps, 17, 3) keypoints of the steps ending at ``now_s`` and how many are valid.
 
         The valid steps come first, oldest first, the current step last (``n`` of them); the
         remaining rows are zero. This is the layout the causal localizer takes with ``lengths``.
         """
-        out = np.zeros((OBS_STEPS, 17, 3), np.float32)
         trk = self._tracks.get(track_id)
         if trk is None:
-            return out, 0
+            return np.zeros((self.steps, 17, 3), np.float32), 0
+        out = np.zeros((self.steps, *trk.keypoints[-1].shape), np.float32)
         times = np.fromiter(trk.times, dtype=np.float64, count=len(trk.times))
         steps: list[np.ndarray] = []
-        for k in range(OBS_STEPS):
+        for k in range(self.steps):
             sample = self._sample(times, trk.keypoints, now_s - STEP_S * k)
             if sample is None:
                 break

@@ -17,6 +17,10 @@ import numpy as np
 from mtvideo.errors import InputError, ResourceError
 from mtvideo.pose.types import Person
 
+#: the keypoint threshold of a poses file whose backend is unknown: OpenPifpaf's, whose JSON
+#: format such files have
+DEFAULT_KEYPOINT_THRESHOLD = 0.15
+
 #: backend name -> "module:ClassName"; extend with :func:`register_backend`.
 _BACKENDS: dict[str, str] = {
     "openpifpaf": "mtvideo.pose.openpifpaf_backend:OpenPifpafEstimator",
@@ -34,6 +38,9 @@ class PoseEstimator(ABC):
 
     #: name in the registry (``--pose NAME``)
     name: ClassVar[str] = ""
+    #: keypoints below this confidence count as missing for the localizer. Every backend must
+    #: declare it: the detectors' confidences are not on one scale (docs/synth.md).
+    model_keypoint_threshold: ClassVar[float]
 
     @abstractmethod
     def __call__(self, frame_rgb: np.ndarray) -> list[Person]:
@@ -104,7 +111,14 @@ def backend_class(name: str) -> type[PoseEstimator]:
     cls = getattr(importlib.import_module(module_name), attr)
     if not (isinstance(cls, type) and issubclass(cls, PoseEstimator)):
         raise TypeError(f"{target} is not a PoseEstimator subclass")
+    if not isinstance(getattr(cls, "model_keypoint_threshold", None), float):
+        raise TypeError(f"{target} does not declare its model_keypoint_threshold")
     return cls
+
+
+def model_keypoint_threshold(name: str) -> float:
+    """The localizer's keypoint threshold for poses from backend ``name``."""
+    return float(backend_class(name).model_keypoint_threshold)
 
 
 def create_estimator(name: str, **options: Any) -> PoseEstimator:

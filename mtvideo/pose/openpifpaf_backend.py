@@ -123,6 +123,8 @@ class OpenPifpafEstimator(PoseEstimator):
     """
 
     name = "openpifpaf"
+    #: the localizer's keypoint threshold: the confidence the training data was calibrated on
+    model_keypoint_threshold = 0.15
 
     def __init__(
         self,

@@ -52,6 +52,9 @@ class YoloPoseEstimator(PoseEstimator):
     """
 
     name = "yolo"
+    #: the localizer's keypoint threshold: YOLO11-pose reaches the training data's missing
+    #: rates at 0.5 (docs/synth.md)
+    model_keypoint_threshold = 0.5
 
     def __init__(
         self,

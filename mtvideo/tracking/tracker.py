@@ -82,6 +82,7 @@ class DeepOCSort:
             else None
         )
         self.last_affine = np.eye(2, 3)
+        self.matches: list[tuple[int, int | None, int]] = []
 
     def update(
         self,
@@ -135,7 +136,16 @@ class DeepOCSort:
             trk.score = float(det_scores[det_i])
             self.tracks.append(trk)
             self._next_uid += 1
-        return self._output(det_boxes, keep)
+        out = self._output(det_boxes, keep)
+        #: every track matched (or born) in this frame, confirmed or not, as (internal id,
+        #: public id or None, index of its detection among the inputs): what an offline pass
+        #: needs to output a confirmed track's earlier frames (:mod:`mtvideo.tracking.offline`)
+        self.matches = [
+            (trk.uid, trk.public_id, int(keep[trk.det_index]))
+            for trk in self.tracks
+            if trk.time_since_update == 0
+        ]
+        return out
 
     def _associate(
         self,

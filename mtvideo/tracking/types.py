@@ -50,3 +50,27 @@ class Tracks:
     def __getitem__(self, index: np.ndarray | slice | list[int]) -> Tracks:
         """Rows selected by a boolean mask, indices or a slice (same type back)."""
         return Tracks(self.ids[index], self.boxes[index], self.scores[index], self.det_index[index])
+
+
+@dataclass(frozen=True, eq=False)
+class Poses:
+    """One frame's detected people as the tracker takes them (N people).
+
+    Attributes:
+        boxes: (N, 4) float64 x1, y1, x2, y2 pixels (from the keypoints where they allow).
+        scores: (N,) float64 detection scores.
+        keypoints: (N, 17, 3) float64 x, y, confidence in pixels.
+    """
+
+    boxes: np.ndarray
+    scores: np.ndarray
+    keypoints: np.ndarray
+
+    @classmethod
+    def from_people(cls, people: list) -> Poses:
+        from mtvideo.tracking.poses import detections_from_people
+
+        return cls(*detections_from_people(people))
+
+    def __len__(self) -> int:
+        return len(self.scores)

@@ -122,6 +122,12 @@ class VideoWriter:
 
     def close(self) -> None:
         """Flush the encoder and move the finished file into place."""
+        self.finish()
+        self.commit()
+
+    def finish(self) -> None:
+        """Flush the encoder and close the temporary file, without moving it into place yet
+        (an output set renames all its files together, see :mod:`mtvideo.pipeline.outputs`)."""
         if self._closed:
             return
         self._closed = True
@@ -130,15 +136,23 @@ class VideoWriter:
                 self._container.mux(packet)
         finally:
             self._container.close()
+
+    @property
+    def temp_path(self) -> Path:
+        """Where the file is written until :meth:`commit`."""
+        return self._tmp
+
+    def commit(self) -> None:
+        """Move the finished file into place."""
         os.replace(self._tmp, self.path)
 
     def abort(self) -> None:
-        """Discard the partial file (used when the work that feeds the writer fails)."""
-        if self._closed:
-            return
-        self._closed = True
-        with contextlib.suppress(Exception):
-            self._container.close()
+        """Discard the partial or finished-but-uncommitted file (used when the work that feeds
+        the writer, or another output of the same set, fails)."""
+        if not self._closed:
+            self._closed = True
+            with contextlib.suppress(Exception):
+                self._container.close()
         with contextlib.suppress(FileNotFoundError):
             self._tmp.unlink()
 

@@ -1,0 +1,158 @@
+"""The trajectory stage: place every track of a frame on the ground in BEV and predict its path.
+
+1. The localizer sees each track's last keypoint steps at 2 Hz (:mod:`mtvideo.pipeline.history`),
+   causally and batched across the frame's tracks, and gives a 3D position with a Laplace scale b.
+2. With a known camera pose (a calibration file or a self-calibration), the feet fix the ground
+   position directly wherever they are seen (:func:`~mtvideo.pipeline.fusion.ground_position`);
+   both are fused by their uncertainties. Without a pose, the network's position is used as is.
+3. Each track's ground positions are kept and sampled at 2 Hz; the last 4 of them feed the
+   predictor and give speed and heading. Everything uses only the past (the row's own frame
+   included), as a live system would.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from mtvideo.camera import Camera
+from mtvideo.pipeline.fusion import fuse_ground, ground_position
+from mtvideo.pipeline.history import STEP_S, TrackHistory
+
+#: the body height taken where the model's box height is unknown (m), for the distance to the
+#: body centre
+FALLBACK_BODY_HEIGHT_M = 1.72
+
+
+class GroundHistory:
+    """Each track's ground positions over time, sampled at the model's 2 Hz steps."""
+
+    def __init__(self, fps: float, max_gap_s: float, forget_after_s: float, steps: int) -> None:
+        self._h = TrackHistory(fps, max_gap_s, forget_after_s, steps=steps)
+
+    def add(self, ids: np.ndarray, time_s: float, xy: np.ndarray) -> None:
+        for tid, p in zip(ids, xy, strict=True):
+            row = [p[0], p[1], 1.0] if np.isfinite(p).all() else [0.0, 0.0, 0.0]
+            self._h.add(int(tid), time_s, np.array([row]))
+
+    def steps(self, ids: np.ndarray, time_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """(M, T, 2) positions of the last T steps ending at ``time_s`` (oldest first, NaN
+        before the run of known steps that ends now) and the length of that run."""
+        T = self._h.steps
+        out = np.full((len(ids), T, 2), np.nan)
+        counts = np.zeros(len(ids), np.int64)
+        for i, tid in enumerate(ids):
+            win, n = self._h.window(int(tid), time_s)
+            known = win[:n, 0, 2] > 0
+            run = n - int(np.flatnonzero(~known)[-1]) - 1 if not known.all() else n
+            if run:
+                out[i, T - run :] = win[n - run : n, 0, :2]
+            counts[i] = run
+        return out, counts
+
+    def forget_stale(self, now_s: float) -> None:
+        self._h.forget_stale(now_s)
+
+
+class TrajectoryStage:
+    """Windows of keypoints → ground positions, uncertainties, motion and predictions.
+
+    Args:
+        mt: the MonoTransmotion model (``localize`` and ``predict``).
+        camera: intrinsics for the model; pose for world coordinates and the ground geometry.
+        ground_fusion: use the feet's ground position (only with a known camera pose).
+        positions: the tracks' ground-position history.
+        pose_std_deg: uncertainty of the camera's tilt (a self-calibration's), in degrees.
+    """
+
+    def __init__(
+        self,
+        mt: Any,
+        camera: Camera,
+        ground_fusion: bool,
+        positions: GroundHistory,
+        pose_std_deg: float = 0.0,
+    ) -> None:
+        self.mt = mt
+        self.camera = camera
+        self.fuse = ground_fusion and camera.pose_known
+        self.K = camera.K.astype(np.float32)
+        self.obs_steps = int(mt.obs_len)
+        self.pred_steps = int(mt.pred_len)
+        self.positions = positions
+        self.pose_std_deg = pose_std_deg
+
+    def __call__(
+        self,
+        ids: np.ndarray,
+        time_s: float,
+        windows: np.ndarray,
+        lengths: np.ndarray,
+        boxes: np.ndarray,
+    ) -> dict[str, np.ndarray]:
+        """windows (M, T, 17, 3) undistorted keypoints ending at this frame, lengths (M,),
+        boxes (M, 4) of this frame → per-track arrays of :class:`Trajectories`."""
+        bev, b, distance = self._place(windows, lengths, boxes)
+        self.positions.add(ids, time_s, bev)
+        steps, n = self.positions.steps(ids, time_s)
+        speed, heading = self._motion(steps, n)
+        pred, closest_m, closest_s = self._predict(steps, n)
+        return {
+            "bev": bev,
+            "distance_m": distance,
+            "sigma_m": b,
+            "speed_mps": speed,
+            "heading_deg": heading,
+            "n_obs": n,
+            "predicted": (n >= self.obs_steps).astype(np.int64),
+            "pred": pred,
+            "closest_m": closest_m,
+            "closest_s": closest_s,
+        }
+
+    def _place(self, windows, lengths, boxes) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Ground position, its Laplace b and the distance to the body centre, this frame."""
+        loc = self.mt.localize(windows, self.K, lengths)
+        idx, last = np.arange(len(lengths)), lengths - 1
+        xyz = loc.xyz_cam.astype(np.float64)[idx, last]  # (M, 3)
+        r = loc.distance_m.astype(np.float64)[idx, last]
+        b = loc.sigma_m.astype(np.float64)[idx, last]
+        world = self.camera.cam_to_world(xyz)
+        if not self.fuse:
+            return world[:, :2], b, r
+        current = windows[idx, last]
+        geo, geo_b, usable = ground_position(self.camera, current, boxes, self.pose_std_deg)
+        xy, b = fuse_ground(geo, geo_b, usable, world[:, :2], b)
+        height = np.nan_to_num(
+            loc.box_size_m[idx, last, 0].astype(np.float64), nan=FALLBACK_BODY_HEIGHT_M
+        )
+        centre = np.c_[xy, 0.5 * height]
+        return xy, b, np.linalg.norm(centre - self.camera.center_world, axis=1)
+
+    def _motion(self, steps: np.ndarray, n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        m = len(n)
+        speed = np.full(m, np.nan)
+        heading = np.full(m, np.nan)
+        two = n >= 2
+        if two.any():
+            v = (steps[two, -1] - steps[two, -2]) / STEP_S
+            speed[two] = np.linalg.norm(v, axis=1)
+            heading[two] = np.degrees(np.arctan2(v[:, 1], v[:, 0]))
+        return speed, heading
+
+    def _predict(self, steps, n) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        m = len(n)
+        pred = np.full((m, self.pred_steps, 2), np.nan)
+        closest_m = np.full(m, np.nan)
+        closest_s = np.full(m, np.nan)
+        full = n >= self.obs_steps
+        if not full.any():
+            return pred, closest_m, closest_s
+        obs = steps[full][:, -self.obs_steps :].astype(np.float32)
+        pred[full] = self.mt.predict(obs)
+        gap = np.linalg.norm(pred[full] - self.camera.center_world[:2], axis=-1)  # (F, P)
+        k = np.nanargmin(np.where(np.isfinite(gap), gap, np.inf), axis=1)
+        closest_m[full] = gap[np.arange(len(k)), k]
+        closest_s[full] = (k + 1) * STEP_S
+        return pred, closest_m, closest_s

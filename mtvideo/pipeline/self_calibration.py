@@ -1,0 +1,92 @@
+"""The camera of a run without a camera file: estimated from the people in the video itself.
+
+Before the main pass, the pose source runs on a sample of the frames that the run will analyse
+anyway (at most :data:`SAMPLE_FRAMES`, spread over the time window). :func:`self_calibrate` turns
+those people into a camera. The sampled frames' people are kept and handed back to the main pass,
+so no frame goes through the pose network twice. When the people do not allow an estimate (too
+few, a near-level camera), the run falls back to the documented default camera with one warning.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from typing import Any
+
+from mtvideo.camera import Camera
+from mtvideo.pipeline.pose_sources import PoseSource
+from mtvideo.pipeline.settings import ProcessSettings
+from mtvideo.pose.types import Person
+from mtvideo.video import VideoReader
+from mtvideo.video.frame import Frame
+
+log = logging.getLogger(__name__)
+
+#: frames whose people the calibration sees (more adds little once a few hundred upright
+#: observations are in, and each costs a pose-network call up front)
+SAMPLE_FRAMES = 100
+
+
+class CachedPoses:
+    """A pose source that answers the sampled frames from the calibration pass's results."""
+
+    def __init__(self, source: PoseSource, cache: dict[int, list[Person]]) -> None:
+        self._source = source
+        self._cache = cache
+        self.keypoint_threshold = source.keypoint_threshold
+
+    def __call__(self, frame: Frame) -> list[Person]:
+        people = self._cache.pop(frame.index, None)
+        return self._source(frame) if people is None else people
+
+    def describe(self) -> dict[str, Any]:
+        return self._source.describe()
+
+    def __getattr__(self, name: str) -> Any:  # e.g. PosesFileSource.warn_coverage
+        return getattr(self._source, name)
+
+
+def sample_people(
+    reader: VideoReader, source: PoseSource, take, total: int
+) -> dict[int, tuple[float, list[Person]]]:
+    """People of every k-th analysed frame (``take(time_s)`` says which frames are analysed)."""
+    step = max(1, math.ceil(total / SAMPLE_FRAMES))
+    out: dict[int, tuple[float, list[Person]]] = {}
+    analysed = 0
+    for frame in reader:
+        if not take(frame.time_s):
+            continue
+        if analysed % step == 0:
+            out[frame.index] = (frame.time_s, source(frame))
+        analysed += 1
+    return out
+
+
+def calibrated_camera(
+    settings: ProcessSettings,
+    reader: VideoReader,
+    source: PoseSource,
+    take,
+    total: int,
+) -> tuple[Camera, dict[str, Any], PoseSource]:
+    """The self-calibrated camera (or the default), its description, and the pose source for the
+    main pass (with the sampled frames' people cached)."""
+    from mtvideo.calibration import self_calibrate
+
+    size = reader.size
+    sampled = sample_people(reader, source, take, total)
+    result = self_calibrate(sampled.values(), size, stature_m=settings.stature_m, fps=reader.fps)
+    info = {"self_calibration": result.describe()}
+    cached = CachedPoses(source, {k: people for k, (_, people) in sampled.items()})
+    if result.ok:
+        camera = result.camera(size)
+        # the tilt's uncertainty widens the feet's ground-position uncertainty
+        camera.extra["pose_std_deg"] = float(result.spread.get("pitch_deg") or 0.0)
+        return camera, info, cached
+    log.warning(
+        "self-calibration: %s; using the default camera (level, %g° field of view, %g m high)",
+        result.reason,
+        settings.hfov_deg,
+        settings.camera_height_m,
+    )
+    return Camera.default(size, settings.hfov_deg, settings.camera_height_m), info, cached

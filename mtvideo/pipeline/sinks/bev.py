@@ -1,0 +1,53 @@
+"""The top-down plot of every trajectory as a sink: ``<stem>.bev.png``, drawn when the run ends."""
+
+from __future__ import annotations
+
+import contextlib
+from pathlib import Path
+
+import numpy as np
+
+from mtvideo.io_utils import temp_beside
+from mtvideo.outputs.plot import plot_bev
+from mtvideo.pipeline.containers import Trajectories
+from mtvideo.pipeline.sinks.base import RunContext, RunRecord
+from mtvideo.video.frame import Frame
+
+
+class BevPlotSink:
+    def __init__(self, path: Path, ctx: RunContext) -> None:
+        self.path = path
+        self._ctx = ctx
+        self._tmp = temp_beside(path, path.suffix)
+        self._paths: dict[int, list[np.ndarray]] = {}
+
+    @property
+    def temp_path(self) -> Path:
+        return self._tmp
+
+    def write(self, frame: Frame, trajectories: Trajectories | None) -> None:
+        if trajectories is None:
+            return
+        for tid, xy in zip(trajectories.track_ids, trajectories.bev, strict=True):
+            self._paths.setdefault(int(tid), []).append(xy)
+
+    def finish(self, record: RunRecord) -> None:
+        ctx = self._ctx
+        plot_bev(
+            self._tmp,
+            {k: np.asarray(v) for k, v in self._paths.items()},
+            ctx.camera,
+            ctx.size,
+            title=f"{ctx.video.name}: {len(self._paths)} tracks",
+        )
+
+    def commit(self) -> None:
+        self._tmp.replace(self.path)
+
+    def abort(self) -> None:
+        with contextlib.suppress(OSError):
+            self._tmp.unlink()
+
+
+def open_bev(path: Path, ctx: RunContext) -> BevPlotSink:
+    return BevPlotSink(path, ctx)

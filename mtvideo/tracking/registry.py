@@ -1,0 +1,91 @@
+"""The tracker interface and the registry of trackers by name.
+
+A tracker takes one frame's :class:`~mtvideo.tracking.types.Poses` (and the frame, for appearance
+or camera-motion cues) and returns the frame's :class:`~mtvideo.tracking.types.Tracks`. Adding a
+tracker is one module with a class of that shape and one :func:`register_tracker` line; its
+constructor takes the frame rate and its own settings by keyword.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any, Protocol
+
+import numpy as np
+
+from mtvideo.errors import InputError
+from mtvideo.tracking.types import Poses, Tracks
+
+
+class Tracker(Protocol):
+    def update(self, poses: Poses, image: np.ndarray | None) -> Tracks:
+        """Track one frame; ``image`` (H×W×3 RGB) is None when :attr:`needs_image` is False."""
+
+    @property
+    def needs_image(self) -> bool:
+        """Whether :meth:`update` looks at the pixels."""
+
+    def describe(self) -> dict[str, Any]:
+        """Name and settings, for the summary."""
+
+
+class DeepOCSortTracker:
+    """Our Deep OC-SORT (:class:`~mtvideo.tracking.tracker.DeepOCSort`) behind the interface.
+
+    Keyword settings are :class:`~mtvideo.tracking.config.TrackerConfig` fields.
+    """
+
+    name = "deepocsort"
+
+    def __init__(self, fps: float, **settings: Any) -> None:
+        from mtvideo.tracking.config import TrackerConfig
+        from mtvideo.tracking.tracker import DeepOCSort
+
+        unknown = sorted(set(settings) - set(TrackerConfig.field_names()))
+        if unknown:
+            raise InputError(f"deepocsort has no setting {', '.join(unknown)}")
+        self.config = TrackerConfig(**settings)
+        self._tracker = DeepOCSort(self.config, fps=fps)
+
+    @property
+    def needs_image(self) -> bool:
+        return self.config.appearance or self.config.cmc
+
+    def update(self, poses: Poses, image: np.ndarray | None) -> Tracks:
+        return self._tracker.update(poses.boxes, poses.scores, image, poses.keypoints)
+
+    @property
+    def matches(self) -> list[tuple[int, int | None, int]]:
+        """This frame's matches, confirmed or not (for :mod:`mtvideo.tracking.offline`)."""
+        return self._tracker.matches
+
+    def describe(self) -> dict[str, Any]:
+        return {
+            "name": self.name,
+            **{k: getattr(self.config, k) for k in self.config.field_names()},
+        }
+
+
+_TRACKERS: dict[str, str] = {"deepocsort": "mtvideo.tracking.registry:DeepOCSortTracker"}
+
+
+def register_tracker(name: str, target: str) -> None:
+    """Register a tracker class by import path, ``"package.module:ClassName"``."""
+    if ":" not in target:
+        raise ValueError(f"tracker target must look like 'module:ClassName', got {target!r}")
+    _TRACKERS[name] = target
+
+
+def tracker_names() -> tuple[str, ...]:
+    return tuple(_TRACKERS)
+
+
+def create_tracker(name: str, fps: float, **settings: Any) -> Tracker:
+    """The tracker ``name`` for a video at ``fps``; :class:`InputError` for an unknown name."""
+    try:
+        target = _TRACKERS[name]
+    except KeyError:
+        known = ", ".join(sorted(_TRACKERS))
+        raise InputError(f"--tracker: unknown tracker {name!r}; choose one of: {known}") from None
+    module, _, attr = target.partition(":")
+    return getattr(importlib.import_module(module), attr)(fps, **settings)

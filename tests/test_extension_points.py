@@ -1,0 +1,182 @@
+"""Adding an output format, a tracker or a pose backend is one class plus one registration line.
+
+Each toy below is registered the way docs/architecture.md says, then ``mtvideo process`` runs on
+the real example clip and the toy's effect shows in the outputs.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+from mtvideo.cli import app
+from mtvideo.io_utils import temp_beside
+from mtvideo.pipeline.sinks import SinkSpec, register_sink, unregister_sink
+from mtvideo.pose.base import PoseEstimator, register_backend
+from mtvideo.pose.types import Person
+from mtvideo.tracking.registry import register_tracker
+from mtvideo.tracking.types import Tracks
+
+runner = CliRunner()
+
+
+# -- a toy output format: one line per analysed frame
+class FrameCountSink:
+    def __init__(self, path: Path, ctx) -> None:
+        self.path = path
+        self.temp_path = temp_beside(path, ".txt")
+        self._lines: list[str] = []
+
+    def write(self, frame, trajectories) -> None:
+        if trajectories is not None:
+            self._lines.append(f"{frame.index},{len(trajectories)}")
+
+    def finish(self, record) -> None:
+        self.temp_path.write_text("\n".join(self._lines) + "\n")
+
+    def commit(self) -> None:
+        self.temp_path.replace(self.path)
+
+    def abort(self) -> None:
+        self.temp_path.unlink(missing_ok=True)
+
+
+def open_frame_counts(path: Path, ctx) -> FrameCountSink:
+    return FrameCountSink(path, ctx)
+
+
+# -- a toy tracker: greedy IoU matching, no motion model
+def _iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    x1 = np.maximum(a[:, None, 0], b[None, :, 0])
+    y1 = np.maximum(a[:, None, 1], b[None, :, 1])
+    x2 = np.minimum(a[:, None, 2], b[None, :, 2])
+    y2 = np.minimum(a[:, None, 3], b[None, :, 3])
+    inter = np.clip(x2 - x1, 0, None) * np.clip(y2 - y1, 0, None)
+    area = lambda z: (z[:, 2] - z[:, 0]) * (z[:, 3] - z[:, 1])  # noqa: E731
+    return inter / (area(a)[:, None] + area(b)[None, :] - inter)
+
+
+class IouTracker:
+    needs_image = False
+
+    def __init__(self, fps: float, **settings) -> None:
+        self.det_thresh = settings.get("det_thresh", 0.3)
+        self._boxes = np.zeros((0, 4))
+        self._ids = np.zeros(0, np.int64)
+        self._next = 1
+
+    def update(self, poses, image) -> Tracks:
+        keep = np.flatnonzero(poses.scores > self.det_thresh)
+        boxes = poses.boxes[keep]
+        ids = np.zeros(len(boxes), np.int64)
+        if len(self._boxes) and len(boxes):
+            iou = _iou(boxes, self._boxes)
+            for i in np.argsort(-iou.max(axis=1)):
+                j = int(np.argmax(iou[i]))
+                if iou[i, j] >= 0.3 and self._ids[j] not in ids:
+                    ids[i] = self._ids[j]
+        for i in np.flatnonzero(ids == 0):
+            ids[i], self._next = self._next, self._next + 1
+        self._boxes, self._ids = boxes, ids
+        return Tracks(ids, boxes, poses.scores[keep], keep)
+
+    def describe(self) -> dict:
+        return {"name": "iou"}
+
+
+# -- a toy pose backend: one standing person, always at the same place
+class StandingPersonEstimator(PoseEstimator):
+    name = "standing"
+    model_keypoint_threshold = 0.3
+
+    def __init__(self, device: str = "auto", **options) -> None:
+        self.device = device
+
+    def __call__(self, frame_rgb: np.ndarray) -> list[Person]:
+        # a 90 px tall person whose feet stand at (400, 400): COCO keypoints top to bottom
+        ys = np.array(
+            [310, 307, 307, 309, 309, 330, 330, 355, 355, 375, 375, 360, 360, 380, 380, 400, 400],
+            float,
+        )
+        xs = np.array(
+            [400, 398, 402, 395, 405, 390, 410, 386, 414, 385, 415, 393, 407, 393, 407, 393, 407],
+            float,
+        )
+        kps = np.stack([xs, ys, np.full(17, 0.9)], axis=1)
+        return [Person(keypoints=kps, bbox=np.array([383.0, 305, 417, 402]), score=0.9)]
+
+
+@pytest.fixture()
+def registered():
+    register_sink(SinkSpec("frame_counts", ".frames.txt", f"{__name__}:open_frame_counts"))
+    register_tracker("iou", f"{__name__}:IouTracker")
+    register_backend("standing", f"{__name__}:StandingPersonEstimator")
+    yield
+    unregister_sink("frame_counts")
+
+
+def test_toy_sink_tracker_and_pose_backend(tmp_path, registered, example_clip, example_camera):
+    out = tmp_path / "out"
+    args = [
+        "process",
+        str(example_clip),
+        "--camera",
+        str(example_camera),
+        "--end",
+        "2",
+        "--pose",
+        "standing",
+        "--no-video",
+        "--output",
+        str(out),
+    ]
+    from mtvideo.pipeline import ProcessSettings, process_video
+
+    result = runner.invoke(app, args, catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    rows = pd.read_csv(out / "campus_walk.tracks.csv")
+    # the toy backend's one person in each of the 14 frames before 2 s, tracked by Deep OC-SORT
+    assert set(rows["track_id"]) == {1} and rows["frame"].max() == 13
+    counts = (out / "campus_walk.frames.txt").read_text().split()
+    assert len(counts) == 14  # one line per analysed frame, written with the rest of the set
+    summary = json.loads((out / "campus_walk.summary.json").read_text())
+    assert summary["outputs"]["frame_counts"] == "campus_walk.frames.txt"
+    assert summary["pose"]["backend"] == "standing"
+    assert summary["pose"]["model_keypoint_threshold"] == 0.3
+
+    # the IoU tracker through the Python API: one track, one row in every frame
+    iou = process_video(
+        example_clip,
+        ProcessSettings(
+            output_dir=tmp_path / "iou",
+            camera=example_camera,
+            end_s=2.0,
+            pose="standing",
+            video=False,
+            tracker="iou",
+        ),
+    )
+    assert iou.summary["tracker"] == {"name": "iou"}
+    assert iou.rows == 14 and iou.tracks == 1
+
+
+def test_backend_without_threshold_is_refused():
+    class Vague(PoseEstimator):
+        name = "vague"
+
+        def __call__(self, frame_rgb):
+            return []
+
+    import sys
+
+    sys.modules[__name__].Vague = Vague
+    register_backend("vague", f"{__name__}:Vague")
+    from mtvideo.pose.base import backend_class
+
+    with pytest.raises(TypeError, match="model_keypoint_threshold"):
+        backend_class("vague")
