@@ -13,7 +13,8 @@
 * ``dist_rel_err`` is the mean |r_hat - r| / r in percent; ``dist_coverage`` the share of frames
   with |r_hat - r| <= ln 2 · b, b the localizer's Laplace scale (``sigma_m``): 0.5 when b is honest.
 * Keypoint rule: with ``kp_threshold`` the keypoints under that confidence are zeroed first, as
-  ``mtvideo process`` does before localization (``PoseEstimator.model_keypoint_threshold``; 0.15 for OpenPifpaf).
+  ``mtvideo process`` does before localization (``PoseEstimator.model_keypoint_threshold``;
+  0.15 for OpenPifpaf).
 * Height prior: the pinhole rule r = f_y · 1.7 m / h_px (h_px the vertical extent of the kept
   keypoints), scored as is and with its best single scale factor fitted on the same frames (the
   factor minimising the mean |Δr|: a weighted median), on the same frames as the localizer. With
