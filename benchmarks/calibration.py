@@ -5,9 +5,11 @@ docs/calibration.md.
     python benchmarks/calibration.py --clip --poses FILE        # the example clip (YOLO poses)
     python benchmarks/calibration.py --ratios                   # keypoint heights of the bodies
 
-The simulator draws ``--n`` cameras (height 1.5–10 m, pitch 0–35°, horizontal FOV 30–90°, roll
-−5…5°, 1280×720) with crowds of 5–40 people (15 % children) walking for 40 frames at 2 fps, the
-detector noise model on their keypoints; it prints each case and the error quantiles by pitch.
+The simulator draws ``--n`` cameras (height 1.5–10 m; pitch 0–35°, below 4 m at most the half
+vertical FOV so that whole adults are in view; horizontal FOV 30–90°; roll −5…5°; 1280×720) with
+crowds of 5–40 people (15 % children) walking for 40 frames at 2 fps, the detector noise model on
+their keypoints; it prints each case (H50: the crowd's true median stature) and the error
+quantiles by pitch and by crowd size.
 ``--clip --poses FILE`` runs ``self_calibrate`` on the poses of ``examples/campus_walk.mp4`` (as
 ``mtvideo poses`` writes them) and compares with ``examples/campus_walk.camera.json``.
 """
@@ -48,11 +50,14 @@ def simulator_table(n: int, seed: int, bootstrap: int) -> list[dict]:
     rng = np.random.default_rng(seed)
     rows = []
     print(f"{'h m':>5} {'pitch':>5} {'roll':>5} {'hfov':>5} {'ppl':>4} | {'ok':>3} "
-          f"{'hfov %':>7} {'h %':>6} {'pitch':>6} {'roll':>6}  s  reason")  # fmt: skip
+          f"{'hfov %':>7} {'h %':>6} {'pitch':>6} {'roll':>6} {'H50':>5}  s  reason")  # fmt: skip
     for _ in range(n):
         h = float(rng.uniform(1.5, 10.0))
-        pitch = float(rng.uniform(0.0, 35.0))
         hfov = float(rng.uniform(30.0, 90.0))
+        # a camera below 4 m pitched beyond its half vertical FOV sees no adult whole beyond a
+        # few metres (the crowd would be children): keep the horizon in view there
+        vhalf = math.degrees(math.atan(math.tan(math.radians(hfov / 2)) * 720 / 1280))
+        pitch = float(rng.uniform(0.0, 35.0 if h >= 4.0 else min(35.0, vhalf)))
         roll = float(rng.choice([-5.0, 0.0, 2.0, 5.0]))
         people = int(rng.choice([5, 10, 20, 40]))
         crowd = simulated_crowd(rng, h, pitch, roll, hfov, n_people=people)
@@ -60,26 +65,37 @@ def simulator_table(n: int, seed: int, bootstrap: int) -> list[dict]:
         res = self_calibrate(crowd.frames, crowd.image_size, bootstrap=bootstrap)
         dt = time.perf_counter() - t0
         row = {"height": h, "pitch": pitch, "roll": roll, "hfov": hfov, "people": people,
-               "ok": res.ok, "seconds": dt, "reason": res.reason}  # fmt: skip
+               "stature": float(np.median(crowd.statures)), "ok": res.ok, "seconds": dt,
+               "reason": res.reason}  # fmt: skip
         if res.estimate:
             row.update(errors(res, crowd.camera, crowd.image_size[0]))
         rows.append(row)
         print(f"{h:5.1f} {pitch:5.1f} {roll:5.1f} {hfov:5.0f} {people:4d} | "
               f"{'yes' if res.ok else 'no':>3} {row.get('hfov_%', math.nan):7.1f} "
               f"{row.get('height_%', math.nan):6.1f} {row.get('pitch_err', math.nan):6.2f} "
-              f"{row.get('roll_err', math.nan):6.2f} {dt:3.0f}  "
+              f"{row.get('roll_err', math.nan):6.2f} {row['stature']:5.2f} {dt:3.0f}  "
               f"{'' if res.ok else res.reason[:60]}")  # fmt: skip
     return rows
 
 
 def summary(rows: list[dict]) -> None:
     print(
-        "\n| pitch | cases | calibrated | |hfov err| % median / 90 % | |height err| % | "
+        "\n| cameras | cases | calibrated | |hfov err| % median / 90 % | |height err| % | "
         "|pitch err| ° | |roll err| ° |"
     )
     print("|---|---|---|---|---|---|---|")
-    for lo, hi in ((0, 5), (5, 15), (15, 25), (25, 35.1)):
-        sel = [r for r in rows if lo <= r["pitch"] < hi]
+    groups = [
+        (f"pitch {lo:g}–{hi:.0f}°", [r for r in rows if lo <= r["pitch"] < hi])
+        for lo, hi in ((0, 5), (5, 15), (15, 25), (25, 35.1))
+    ]
+    groups += [
+        (
+            f"pitch ≥ 5°, {a}–{b} people",
+            [r for r in rows if r["pitch"] >= 5 and a <= r["people"] <= b],
+        )
+        for a, b in ((5, 10), (20, 40))
+    ]
+    for label, sel in groups:
         ok = [r for r in sel if r["ok"]]
 
         def q(key: str, ok: list[dict] = ok) -> str:
@@ -89,7 +105,7 @@ def summary(rows: list[dict]) -> None:
             return f"{np.median(v):.1f} / {np.percentile(v, 90):.1f}"
 
         print(
-            f"| {lo:g}–{hi:.0f}° | {len(sel)} | {len(ok)} | {q('hfov_%')} | {q('height_%')} | "
+            f"| {label} | {len(sel)} | {len(ok)} | {q('hfov_%')} | {q('height_%')} | "
             f"{q('pitch_err')} | {q('roll_err')} |"
         )
 

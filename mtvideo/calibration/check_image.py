@@ -127,7 +127,7 @@ def draw_check_image(
                         _HORIZON, 1, cv2.LINE_AA)  # fmt: skip
         else:
             where = "above" if max(v_left, v_right) <= 0 else "below"
-            cv2.putText(img, f"horizon {where} the image", (8, 40), cv2.FONT_HERSHEY_SIMPLEX,
+            cv2.putText(img, f"horizon {where} the image", (8, 42), cv2.FONT_HERSHEY_SIMPLEX,
                         0.5, _HORIZON, 1, cv2.LINE_AA)  # fmt: skip
     drawn = 0
     for person in sorted(people or [], key=lambda p: -float(p.keypoints[:, 2].sum())):

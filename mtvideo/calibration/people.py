@@ -170,6 +170,8 @@ def _initial_ground(
 #: (m/s): the face sits in front of the neck and leans with the walk, the swinging ankle trails
 #: (simulator means, ``benchmarks/calibration.py --ratios``).
 PART_OFFSETS = ((0.043, 0.015), (0.010, 0.011), (0.0, 0.0), (-0.019, -0.038))
+#: Loss of the final refinement (the first pass is soft-L1 from the initial camera).
+FINAL_LOSS = "soft_l1"
 #: Below this speed (m/s) the walking direction is unknown and no offset is modelled.
 _MIN_SPEED = 0.3
 
@@ -270,6 +272,7 @@ def refine(
     stature_sd: float,
     motion: tuple[np.ndarray, np.ndarray] | None = None,
     max_nfev: int | None = None,
+    loss: str = "soft_l1",
 ) -> Fit:
     """Robust bundle adjustment of the camera, ground points and statures (see the module);
     ``motion`` (heading, speed) of each observation adds the walking offsets of the parts."""
@@ -279,7 +282,7 @@ def refine(
         prob.residuals,
         x0,
         jac_sparsity=prob.sparsity(),
-        loss="soft_l1",
+        loss=loss,
         f_scale=1.5,
         x_scale="jac",
         method="trf",
@@ -308,29 +311,58 @@ def refine(
     )
 
 
+def rescale_to_prior(fit: Fit, stature_m: float, stature_sd: float, c: float = 4.0) -> Fit:
+    """The scene scaled so that the adults' statures centre on the prior: a Tukey-biweight
+    location of the log statures (children, sitting people and bad tracks beyond ``c`` prior
+    spreads get no weight). Scale is a pure gauge of the reprojection problem, so only the
+    prior sets it, and a plain least-squares prior would let 15 % children raise the camera by
+    5–8 % (simulator)."""
+    dev = np.log(fit.stature) - math.log(stature_m)
+    sd = stature_sd / stature_m
+    m = float(np.median(dev))
+    for _ in range(20):
+        z = (dev - m) / (c * sd)
+        w = np.where(np.abs(z) < 1, (1 - z**2) ** 2, 0.0)
+        if w.sum() <= 0:
+            break
+        m_new = float(np.sum(w * dev) / w.sum())
+        if abs(m_new - m) < 1e-7:
+            m = m_new
+            break
+        m = m_new
+    k = math.exp(-m)
+    return Fit(
+        focal_px=fit.focal_px, pitch_rad=fit.pitch_rad, roll_rad=fit.roll_rad,
+        height_m=fit.height_m * k, ground=fit.ground * k, stature=fit.stature * k,
+        inlier=fit.inlier, rms_px=fit.rms_px,
+    )  # fmt: skip
+
+
 def fit_people(
     obs: Observations,
     image_size: tuple[int, int],
     stature_m: float,
     stature_sd: float,
     rng: np.random.Generator,
-) -> tuple[Fit, Observations, tuple[np.ndarray, np.ndarray]]:
+) -> tuple[Fit | None, Observations, tuple[np.ndarray, np.ndarray] | None]:
     """Initial camera, a first refinement, the walking motion from its ground points, and the
     final refinement with the walking offsets; returns the fit, the observations it used and
-    their motion (heading, speed)."""
+    their motion (heading, speed); no fit when too few people stand on the initial ground."""
     del rng  # the initial grid is deterministic
     f, pitch, roll, h = initial_camera(obs, image_size, stature_m)
     ground, ok = _initial_ground(obs, image_size, f, pitch, roll, h, stature_m)
     obs = obs.subset(ok)
     ground = ground[ok]
+    if len(obs) < 10 or obs.n_tracks < 2:
+        return None, obs, None
     x0 = np.concatenate(
         [[math.log(f), pitch, roll, math.log(h)], ground[:, 0], ground[:, 1],
          np.full(obs.n_tracks, math.log(stature_m))]
     )  # fmt: skip
     first = refine(obs, image_size, x0, stature_m, stature_sd)
     motion = walking_motion(obs, first.ground)
-    fit = refine(obs, image_size, first.x0, stature_m, stature_sd, motion)
-    return fit, obs, motion
+    fit = refine(obs, image_size, first.x0, stature_m, stature_sd, motion, loss=FINAL_LOSS)
+    return rescale_to_prior(fit, stature_m, stature_sd), obs, motion
 
 
 def pixel_stature(obs: Observations) -> np.ndarray:

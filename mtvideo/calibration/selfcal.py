@@ -16,7 +16,7 @@ from collections.abc import Iterable
 import numpy as np
 
 from mtvideo.calibration.observations import Observations, collapse_static, extract
-from mtvideo.calibration.people import Fit, fit_people, refine
+from mtvideo.calibration.people import Fit, fit_people, refine, rescale_to_prior
 from mtvideo.calibration.result import (
     QUANTITIES,
     STATURE_MEAN_M,
@@ -40,7 +40,7 @@ MIN_INLIER_FRACTION = 0.5
 #: Least convergence of vertical lines (degrees between the image centre's vertical and the one at
 #: the left or right edge) for the focal length to count as observable: below it the camera is
 #: nearly level and the vertical vanishing point too far away.
-MIN_CONVERGENCE_DEG = 2.0
+MIN_CONVERGENCE_DEG = 3.0
 #: Fields of view (degrees) outside which the estimate is taken as unknown (search edges).
 HFOV_LIMITS = (12.0, 140.0)
 
@@ -85,6 +85,15 @@ def self_calibrate(
         )  # fmt: skip
     rng = np.random.default_rng(seed)
     fit, used, motion = fit_people(obs, size, stature_m, stature_sd_m, rng)
+    if fit is None or motion is None or used.n_tracks < min_people:
+        return SelfCalibration(
+            ok=False,
+            reason=(
+                f"too few usable people: {used.n_tracks} people stand on the ground in front "
+                f"of the camera (need {min_people})"
+            ),
+            n_people=used.n_tracks, n_observations=len(used), n_static=n_static, **base,
+        )  # fmt: skip
     est = quantities(fit.focal_px, fit.height_m, fit.pitch_rad, fit.roll_rad, width)
     reps = [
         quantities(r.focal_px, r.height_m, r.pitch_rad, r.roll_rad, width)
@@ -161,6 +170,8 @@ def _bootstrap(
     """Refits on people drawn with replacement, each started from the full fit."""
     members = [np.flatnonzero(obs.track == t) for t in range(obs.n_tracks)]
     out = []
+    if obs.n_tracks == 0:  # nobody left to resample: no spread
+        return out
     for _ in range(n):
         pick = rng.integers(0, obs.n_tracks, obs.n_tracks)
         idx = np.concatenate([members[t] for t in pick])
@@ -172,7 +183,8 @@ def _bootstrap(
         g = fit.x0[:4]
         x0 = np.concatenate([g, fit.ground[idx, 0], fit.ground[idx, 1], np.log(fit.stature[pick])])
         sub_motion = (motion[0][idx], motion[1][idx])
-        out.append(refine(sample, size, x0, stature_m, stature_sd_m, sub_motion, max_nfev=60))
+        rep = refine(sample, size, x0, stature_m, stature_sd_m, sub_motion, max_nfev=60)
+        out.append(rescale_to_prior(rep, stature_m, stature_sd_m))
     return out
 
 

@@ -1,0 +1,113 @@
+"""Self-calibration on simulated crowds with known cameras (the detector noise model, 15 %
+children), its fallbacks, and the camera file it writes."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from mtvideo.calibration import self_calibrate, simple_pose_of
+from mtvideo.calibration.geometry import hfov_from_focal
+from mtvideo.calibration.observations import KEYPOINT_RATIOS
+from mtvideo.calibration.simulated import simulated_crowd
+from mtvideo.camera import Camera
+
+#: Tolerances for a crowd of 30 and pitch 8–35° (about the 90th percentiles of the error table in
+#: docs/calibration.md): relative FOV and height, pitch and roll in degrees.
+TOL = {"hfov": 0.12, "height": 0.18, "pitch": 2.5, "roll": 1.5}
+
+
+def _errors(result, camera, width):
+    h, p, r = simple_pose_of(camera)
+    e = result.estimate
+    return {
+        "hfov": e["hfov_deg"] / hfov_from_focal(camera.K[0, 0], width) - 1,
+        "height": e["height_m"] / h - 1,
+        "pitch": e["pitch_deg"] - p,
+        "roll": e["roll_deg"] - r,
+    }
+
+
+@pytest.mark.parametrize(
+    ("height", "pitch", "roll", "hfov", "seed"),
+    [(7.0, 16.5, 3.0, 36.0, 1), (4.0, 25.0, -5.0, 70.0, 2), (10.0, 30.0, 0.0, 50.0, 3),
+     (3.0, 12.0, 2.0, 60.0, 4)],
+)  # fmt: skip
+def test_simulated_cameras_within_tolerance(height, pitch, roll, hfov, seed):
+    crowd = simulated_crowd(np.random.default_rng(seed), height, pitch, roll, hfov, n_people=30)
+    res = self_calibrate(crowd.frames, crowd.image_size, bootstrap=0)
+    assert res.ok, res.reason
+    err = _errors(res, crowd.camera, crowd.image_size[0])
+    for key, tol in TOL.items():
+        assert abs(err[key]) <= tol, (key, err)
+
+
+def test_level_camera_reports_the_focal_unknown():
+    crowd = simulated_crowd(np.random.default_rng(5), 1.6, 0.5, 0.0, 60.0, n_people=30)
+    res = self_calibrate(crowd.frames, crowd.image_size, bootstrap=0)
+    assert not res.ok
+    assert "level" in res.reason
+    assert res.describe()["focal_px"] is None and res.describe()["hfov_deg"] is None
+    with pytest.raises(ValueError):
+        res.camera()
+    # the height is still measured (it does not need the focal length)
+    assert res.estimate["height_m"] == pytest.approx(1.6, rel=0.15)
+
+
+def test_two_people_fall_back():
+    crowd = simulated_crowd(np.random.default_rng(6), 6.0, 20.0, 0.0, 50.0, n_people=2)
+    res = self_calibrate(crowd.frames, crowd.image_size, bootstrap=0)
+    assert not res.ok
+    assert res.reason.startswith("too few usable people")
+    assert res.n_people <= 3
+
+
+def test_people_who_never_move_count_once():
+    crowd = simulated_crowd(np.random.default_rng(7), 6.0, 20.0, 0.0, 50.0, n_people=30)
+    frozen = [(t / 2.0, crowd.frames[10][1]) for t in range(40)]  # one frame seen for 20 s
+    res = self_calibrate(frozen, crowd.image_size, bootstrap=0)
+    assert not res.ok
+    assert res.n_observations <= len(crowd.frames[10][1])
+    assert res.n_static > 0
+
+
+def test_camera_file_round_trips(tmp_path):
+    crowd = simulated_crowd(np.random.default_rng(8), 6.0, 20.0, 2.0, 50.0, n_people=20)
+    res = self_calibrate(crowd.frames, crowd.image_size, bootstrap=8)
+    assert res.ok, res.reason
+    path = tmp_path / "cam.json"
+    path.write_text(json.dumps(res.to_json()))
+    cam = Camera.from_file(path, crowd.image_size)
+    mine = res.camera(crowd.image_size)
+    np.testing.assert_allclose(cam.K, mine.K, rtol=1e-6)
+    np.testing.assert_allclose(cam.R_world_from_cam, mine.R_world_from_cam, atol=1e-5)
+    np.testing.assert_allclose(cam.center_world, mine.center_world, atol=1e-4)
+    assert mine.pose_known and mine.source.startswith("self-calibrated")
+    d = res.describe()
+    json.dumps(d)  # JSON-able
+    for key in ("hfov_deg", "focal_px", "height_m", "pitch_deg", "roll_deg"):
+        assert d[f"{key}_std"] is not None and d[f"{key}_std"] > 0
+        lo, hi = d[f"{key}_68"]
+        assert lo <= hi
+    assert d["n_people"] >= 15 and d["stature_prior_m"]["mean"] == 1.70
+    assert "uncertainty" in res.to_json() and res.to_json()["source"] == mine.source
+
+
+def test_keypoint_ratios_are_the_simulators():
+    from mtvideo.synth.gait import joint_angles
+    from mtvideo.synth.skeleton import keypoints_body_frame, make_bodies, sample_heights
+    from mtvideo.synth.trajectories import synthetic_trajectories
+
+    rng = np.random.default_rng(0)
+    xy, _ = synthetic_trajectories(rng, 2000, 20, 0.5)
+    speed = np.linalg.norm(np.gradient(xy, 0.5, axis=1), axis=-1)
+    h = sample_heights(rng, 2000, child_fraction=0.0)
+    bodies = make_bodies(h, rng)
+    kp = keypoints_body_frame(bodies, joint_angles(rng, bodies, speed, 0.5))
+    z = (kp[..., 2] / h[:, None, None]).mean(axis=(0, 1))
+    for k, ratio in KEYPOINT_RATIOS.items():
+        assert ratio == pytest.approx(z[k], abs=0.004), k
+    assert math.isclose(KEYPOINT_RATIOS[1], KEYPOINT_RATIOS[2])
