@@ -220,22 +220,22 @@ class Camera:
         v = self.K[1, 1] * yn + self.K[1, 2]
         return np.stack([u, v], axis=-1), front
 
-    def pixel_ray_world(self, uv: np.ndarray) -> np.ndarray:
-        """Unit ray directions (..., 3) in the world frame through undistorted pixels."""
-        uv = self.undistort_pixels(uv)
-        ones = np.ones((*np.shape(uv)[:-1], 1))
-        rays = np.concatenate([uv, ones], axis=-1) @ np.linalg.inv(self.K).T
-        rays = rays @ self.R_world_from_cam.T
-        return rays / np.linalg.norm(rays, axis=-1, keepdims=True)
+    def rays_world(self, uv_undistorted: np.ndarray) -> np.ndarray:
+        """Unit world rays (..., 3) through pixels (..., 2) that are already undistorted."""
+        return pixel_rays(self.K, self.R_world_from_cam, uv_undistorted)
 
-    def ground_point(self, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Intersect pixel rays with the ground Z = 0: world XY (..., 2), mask of valid hits."""
-        rays = self.pixel_ray_world(uv)
-        dz = rays[..., 2]
-        ok = dz < -1e-6
-        t = np.where(ok, -self.center_world[2] / np.where(ok, dz, -1.0), np.nan)
-        pts = self.center_world[:2] + t[..., None] * rays[..., :2]
-        return pts, ok
+    def meet_plane(self, rays: np.ndarray, z: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """Where world rays (..., 3) from the camera centre meet Z = ``z``: XY, mask of hits."""
+        return meet_plane(self.center_world, rays, z)
+
+    def pixel_ray_world(self, uv: np.ndarray) -> np.ndarray:
+        """Unit ray directions (..., 3) in the world frame through (distorted) image pixels."""
+        return self.rays_world(self.undistort_pixels(uv))
+
+    def ground_point(self, uv: np.ndarray, z: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """Intersect image pixels' rays with the plane Z = ``z`` (the ground by default): world
+        XY (..., 2), mask of valid hits."""
+        return self.meet_plane(self.pixel_ray_world(uv), z)
 
     def describe(self) -> dict:
         """JSON-friendly description for the outputs' metadata."""
@@ -248,6 +248,46 @@ class Camera:
             "R_world_from_cam": self.R_world_from_cam.tolist(),
             "camera_center_world_m": self.center_world.tolist(),
         }
+
+
+#: a ray must descend at least this much (the Z of a unit direction) to meet a plane below the
+#: camera: a flatter one meets it beyond 10⁴ camera heights, where no position means anything
+MIN_RAY_DESCENT = 1e-4
+
+
+def pixel_rays(
+    K: np.ndarray, R_world_from_cam: np.ndarray, uv_undistorted: np.ndarray
+) -> np.ndarray:
+    """Unit world rays (..., 3) through undistorted pixels (..., 2).
+
+    ``K`` and ``R_world_from_cam`` are one camera's (3, 3) or one per pixel (..., 3, 3), for
+    tables that mix cameras.
+    """
+    uv = np.asarray(uv_undistorted, dtype=np.float64)
+    pix = np.concatenate([uv, np.ones((*uv.shape[:-1], 1))], axis=-1)
+    K_inv = np.linalg.inv(K)
+    R = np.asarray(R_world_from_cam, dtype=np.float64)
+    if K_inv.ndim == 2 and R.ndim == 2:
+        rays = pix @ K_inv.T @ R.T
+    else:
+        rays = np.einsum("...ij,...j->...i", R, np.einsum("...ij,...j->...i", K_inv, pix))
+    return rays / np.linalg.norm(rays, axis=-1, keepdims=True)
+
+
+def meet_plane(
+    center_world: np.ndarray, rays: np.ndarray, z: float = 0.0
+) -> tuple[np.ndarray, np.ndarray]:
+    """Where rays (..., 3) from ``center_world`` ((3,) or (..., 3)) meet the plane Z = ``z``.
+
+    Returns XY (..., 2), NaN where there is no hit, and the mask of hits: rays that descend by at
+    least :data:`MIN_RAY_DESCENT` from a centre above the plane.
+    """
+    center = np.asarray(center_world, dtype=np.float64)
+    rays = np.asarray(rays, dtype=np.float64)
+    height = center[..., 2] - z
+    ok = (rays[..., 2] < -MIN_RAY_DESCENT) & (height > 0)
+    t = np.where(ok, height / np.where(ok, -rays[..., 2], 1.0), np.nan)
+    return center[..., :2] + t[..., None] * rays[..., :2], ok
 
 
 def _matrix(data: dict, key: str, shape: tuple | None, path: Path) -> np.ndarray:

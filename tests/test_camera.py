@@ -97,3 +97,28 @@ def test_camera_file_not_json_or_missing(tmp_path):
 def test_image_size_mismatch(example_camera):
     with pytest.raises(InputError, match="image_size"):
         Camera.from_file(example_camera, image_size=(640, 480))
+
+
+def test_one_ray_plane_intersection_serves_one_camera_and_a_camera_per_row(example_camera):
+    """``pixel_rays``/``meet_plane`` with per-row cameras (the benchmarks' tables) give what each
+    camera's own ``ground_point`` gives, at the ground and at a raised plane."""
+    from mtvideo.camera import meet_plane, pixel_rays
+
+    cam = Camera.from_file(example_camera, image_size=(768, 576))
+    level = Camera.default((768, 576), hfov_deg=60, height_m=1.6)
+    uv = np.array([[100.0, 400.0], [384.0, 500.0]])
+    und = np.vstack([cam.undistort_pixels(uv[:1]), level.undistort_pixels(uv[1:])])
+    K = np.stack([cam.K, level.K])
+    R = np.stack([cam.R_world_from_cam, level.R_world_from_cam])
+    C = np.stack([cam.center_world, level.center_world])
+    for z in (0.0, 0.1):
+        xy, ok = meet_plane(C, pixel_rays(K, R, und), z)
+        assert ok.all()
+        np.testing.assert_allclose(xy[0], cam.ground_point(uv[:1], z)[0][0], atol=1e-9)
+        np.testing.assert_allclose(xy[1], level.ground_point(uv[1:], z)[0][0], atol=1e-9)
+        # the hit lies on the plane: projecting it back gives the pixel
+        back, _ = cam.project(np.c_[xy[:1], [z]])
+        np.testing.assert_allclose(back[0], uv[0], atol=1e-3)
+    # a plane above the camera is never met
+    _, ok = level.ground_point(uv[1:], z=2.0)
+    assert not ok.any()

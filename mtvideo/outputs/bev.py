@@ -35,17 +35,10 @@ def ground_footprint(camera: Camera, image_size: tuple[int, int], max_range_m: f
     )
     rays = camera.pixel_ray_world(border)
     cxy = camera.center_world[:2]
-    pts = np.empty((len(border), 2))
-    for i, ray in enumerate(rays):
-        horiz = np.linalg.norm(ray[:2])
-        if ray[2] < -1e-6:
-            t = -camera.center_world[2] / ray[2]
-            dist = t * horiz
-        else:
-            dist = np.inf
-        direction = ray[:2] / max(horiz, 1e-9)
-        pts[i] = cxy + direction * min(dist, max_range_m)
-    return pts
+    ground, hit = camera.meet_plane(rays)
+    reach = np.where(hit, np.linalg.norm(np.nan_to_num(ground - cxy), axis=-1), np.inf)
+    direction = rays[:, :2] / np.maximum(np.linalg.norm(rays[:, :2], axis=-1), 1e-9)[:, None]
+    return cxy + direction * np.minimum(reach, max_range_m)[:, None]
 
 
 def view_extent(

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mtvideo.camera import Camera
+from mtvideo.camera import Camera, meet_plane, pixel_rays
 
 ANKLES = (15, 16)
 #: ankle pixel error as a fraction of the person's pixel height (calibrated on the synthetic
@@ -62,17 +62,13 @@ def ground_distance_arrays(
     w = np.where(conf >= MIN_ANKLE_CONF, conf, 0.0)
     usable = w.sum(axis=1) > 0
     foot_uv = (kps[:, ANKLES, :2] * w[..., None]).sum(axis=1) / np.maximum(w.sum(1), 1e-9)[:, None]
-    pix = np.concatenate([foot_uv, np.ones((n, 1))], axis=1)
-    rays = np.einsum("nij,nj->ni", np.linalg.inv(K), pix)
-    rays = np.einsum("nij,nj->ni", R, rays)
-    rays /= np.linalg.norm(rays, axis=1, keepdims=True)
-    height_cam = C[:, 2]
-    ok = usable & (rays[:, 2] < -1e-4) & (height_cam > 0)
+    rays = pixel_rays(K, R, foot_uv)
+    ground_all, hit = meet_plane(C, rays)
+    ok = usable & hit
     if not ok.any():
         return dist, sigma
-    H = height_cam[ok]
-    t = -H / rays[ok, 2]
-    ground = C[ok, :2] + t[:, None] * rays[ok, :2]
+    H = C[ok, 2]
+    ground = ground_all[ok]
     centre = np.c_[ground, 0.5 * np.asarray(body_height_m, dtype=np.float64)[ok]]
     dist[ok] = np.linalg.norm(centre - C[ok], axis=1)
     visible = kps[ok][:, :, 2] > 0
@@ -123,21 +119,6 @@ BOX_WEIGHT = 0.5
 LAPLACE_B_PER_STD = 0.6745 / np.log(2.0)
 
 
-def _rays(camera: Camera, uv_undistorted: np.ndarray) -> np.ndarray:
-    """Unit world rays (N, 3) through already undistorted pixels (N, 2)."""
-    pix = np.concatenate([uv_undistorted, np.ones((len(uv_undistorted), 1))], axis=1)
-    rays = pix @ np.linalg.inv(camera.K).T @ camera.R_world_from_cam.T
-    return rays / np.linalg.norm(rays, axis=1, keepdims=True)
-
-
-def _meet_plane(camera: Camera, rays: np.ndarray, z: float) -> tuple[np.ndarray, np.ndarray]:
-    """Where rays (N, 3) from the camera centre meet the plane Z = z: XY (N, 2), ok (N,)."""
-    height = camera.center_world[2] - z
-    ok = (rays[:, 2] < -1e-4) & (height > 0)
-    t = np.where(ok, height / np.where(ok, -rays[:, 2], 1.0), np.nan)
-    return camera.center_world[:2] + t[:, None] * rays[:, :2], ok
-
-
 def ground_position(
     camera: Camera,
     keypoints_px_undistorted: np.ndarray,
@@ -176,9 +157,9 @@ def ground_position(
     w = np.where(conf >= MIN_ANKLE_CONF, conf, 0.0)
     ankle_seen = w.sum(axis=1) > 0
     ankle_uv = (kps[:, ANKLES, :2] * w[..., None]).sum(axis=1) / np.maximum(w.sum(1), 1e-9)[:, None]
-    ankle_xy, ankle_hit = _meet_plane(camera, _rays(camera, ankle_uv), ANKLE_HEIGHT_M)
+    ankle_xy, ankle_hit = camera.meet_plane(camera.rays_world(ankle_uv), ANKLE_HEIGHT_M)
     bottom = np.c_[0.5 * (boxes[:, 0] + boxes[:, 2]), boxes[:, 3]]
-    box_xy, box_hit = _meet_plane(camera, _rays(camera, camera.undistort_pixels(bottom)), 0.0)
+    box_xy, box_hit = camera.ground_point(bottom)
     not_cut = np.isfinite(boxes).all(axis=1)
     if camera.image_size is not None:
         not_cut &= boxes[:, 3] < camera.image_size[1] - BOX_EDGE_MARGIN_PX
