@@ -5,7 +5,8 @@ Conventions (shared with the model and the simulator):
 * camera frame: metres, x right, y down, z forward;
 * world frame: metres, Z up, the ground is Z = 0; ``p_world = R_world_from_cam @ p_cam + C``.
 
-A camera file is JSON with ``K`` (3×3, pixels), optional ``dist`` (OpenCV ``[k1, k2, p1, p2, k3]``),
+A camera file is JSON with ``K`` (3×3, pixels), optional ``dist`` (OpenCV's 4, 5, 8, 12 or 14
+coefficients ``[k1, k2, p1, p2[, k3[, k4, k5, k6[, s1, s2, s3, s4[, τx, τy]]]]]``),
 optional ``image_size`` ``[width, height]``, and either a full pose (``R_world_from_cam`` 3×3 and
 ``camera_center_world_m`` ``[X, Y, Z]``) or a simple one (``height_m``, ``pitch_deg`` down-positive,
 ``roll_deg``). With the simple pose, and for the default camera used when no file is given, the
@@ -67,7 +68,7 @@ class Camera:
         K: (3, 3) intrinsics in pixels.
         R_world_from_cam: (3, 3) rotation, camera → world.
         center_world: (3,) camera centre in world metres.
-        dist: (5,) OpenCV distortion or None.
+        dist: OpenCV distortion (4, 5, 8, 12 or 14 coefficients) or None.
         image_size: (width, height) or None.
         source: where the camera came from (a path, or "default (...)"), for provenance.
         pose_known: False when the pose is an assumption (default camera).
@@ -209,13 +210,7 @@ class Camera:
         xn = cam[..., 0] / safe
         yn = cam[..., 1] / safe
         if distort and self.dist is not None and np.any(self.dist):
-            k = np.zeros(5)
-            k[: min(5, self.dist.size)] = self.dist[:5]
-            r2 = xn**2 + yn**2
-            radial = 1 + k[0] * r2 + k[1] * r2**2 + k[4] * r2**3
-            xd = xn * radial + 2 * k[2] * xn * yn + k[3] * (r2 + 2 * xn**2)
-            yd = yn * radial + k[2] * (r2 + 2 * yn**2) + 2 * k[3] * xn * yn
-            xn, yn = xd, yd
+            xn, yn = _distort_normalized(xn, yn, self.dist)
         u = self.K[0, 0] * xn + self.K[0, 1] * yn + self.K[0, 2]
         v = self.K[1, 1] * yn + self.K[1, 2]
         return np.stack([u, v], axis=-1), front
@@ -248,6 +243,26 @@ class Camera:
             "R_world_from_cam": self.R_world_from_cam.tolist(),
             "camera_center_world_m": self.center_world.tolist(),
         }
+
+
+def _distort_normalized(
+    xn: np.ndarray, yn: np.ndarray, dist: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Apply OpenCV's distortion model to normalized image coordinates, through
+    ``cv2.projectPoints`` so that every coefficient count ``cv2.undistortPoints`` inverts is
+    applied (the skew of K is then applied by the caller, as for undistorted points)."""
+    import cv2
+
+    shape = np.shape(xn)
+    pts = np.stack([np.ravel(xn), np.ravel(yn), np.ones(np.size(xn))], axis=-1)
+    if not len(pts):
+        return np.asarray(xn, dtype=np.float64), np.asarray(yn, dtype=np.float64)
+    zero = np.zeros(3)
+    out, _ = cv2.projectPoints(
+        pts.reshape(-1, 1, 3), zero, zero, np.eye(3), np.asarray(dist, dtype=np.float64)
+    )
+    out = out.reshape(-1, 2)
+    return out[:, 0].reshape(shape), out[:, 1].reshape(shape)
 
 
 #: a ray must descend at least this much (the Z of a unit direction) to meet a plane below the

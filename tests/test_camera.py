@@ -122,3 +122,48 @@ def test_one_ray_plane_intersection_serves_one_camera_and_a_camera_per_row(examp
     # a plane above the camera is never met
     _, ok = level.ground_point(uv[1:], z=2.0)
     assert not ok.any()
+
+
+def _project_5_coefficients(cam: Camera, xyz_world: np.ndarray) -> np.ndarray:
+    """The former hand-coded projection (k1, k2, p1, p2, k3 only), the reference it replaces."""
+    cam_pts = cam.world_to_cam(xyz_world)
+    xn, yn = cam_pts[:, 0] / cam_pts[:, 2], cam_pts[:, 1] / cam_pts[:, 2]
+    k1, k2, p1, p2, k3 = cam.dist[:5]
+    r2 = xn**2 + yn**2
+    radial = 1 + k1 * r2 + k2 * r2**2 + k3 * r2**3
+    xd = xn * radial + 2 * p1 * xn * yn + p2 * (r2 + 2 * xn**2)
+    yd = yn * radial + p1 * (r2 + 2 * yn**2) + 2 * p2 * xn * yn
+    return np.c_[cam.K[0, 0] * xd + cam.K[0, 2], cam.K[1, 1] * yd + cam.K[1, 2]]
+
+
+def test_projection_matches_the_5_coefficient_model_on_the_example(example_camera):
+    cam = Camera.from_file(example_camera, image_size=(768, 576))
+    uv = np.stack(np.meshgrid(np.linspace(0, 767, 9), np.linspace(300, 575, 6)), -1).reshape(-1, 2)
+    ground, ok = cam.ground_point(uv)
+    assert ok.all()
+    pts = np.c_[ground, np.zeros(len(ground))]
+    uv_cv, front = cam.project(pts)
+    assert front.all()
+    np.testing.assert_allclose(uv_cv, _project_5_coefficients(cam, pts), atol=1e-9)
+
+
+@pytest.mark.parametrize("n_coeffs", [8, 14])
+def test_projection_applies_every_coefficient_undistortion_inverts(example_camera, n_coeffs):
+    """With a rational (8) or full (14) model, project → undistort is the identity; the former
+    5-coefficient projection was pixels off here."""
+    base = Camera.from_file(example_camera, image_size=(768, 576))
+    dist = np.zeros(n_coeffs)
+    dist[:8] = [-0.157193, 0.064655, 0.0004, -0.0003, 0.01, 0.05, -0.02, 0.01]
+    if n_coeffs == 14:
+        dist[8:] = [0.001, -0.0005, 0.0008, 0.0002, 0.002, -0.001]
+    cam = Camera(
+        K=base.K, R_world_from_cam=base.R_world_from_cam, center_world=base.center_world, dist=dist
+    )
+    und = np.stack(np.meshgrid(np.linspace(20, 747, 7), np.linspace(320, 560, 5)), -1)
+    xy, ok = cam.meet_plane(cam.rays_world(und.reshape(-1, 2)))
+    assert ok.all()
+    pts = np.c_[xy, np.zeros(len(xy))]
+    distorted, _ = cam.project(pts)
+    np.testing.assert_allclose(cam.undistort_pixels(distorted), und.reshape(-1, 2), atol=1e-3)
+    np.testing.assert_allclose(cam.project(pts, distort=False)[0], und.reshape(-1, 2), atol=1e-5)
+    assert np.abs(distorted - _project_5_coefficients(cam, pts)).max() > 0.5
