@@ -4,14 +4,16 @@
   same output layout as :class:`~mtvideo.model.localizer.Localizer`).
 * :class:`ConstantVelocity` and :class:`KalmanPredictor` - rule-based predictors with the
   :class:`~mtvideo.model.predictor.Predictor` interface (relative observed track (B, obs, 2) ->
-  future offsets (B, pred, 2)); the Kalman filter is a batched constant-velocity filter in torch.
+  future offsets (B, pred, 2)); the Kalman one is filterpy's filter with a constant-velocity model.
 """
 
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
+import numpy as np
 import torch
+from filterpy.kalman import KalmanFilter
 from torch import nn
 
 from mtvideo.model.localizer import N_OUT
@@ -107,8 +109,29 @@ class ConstantVelocity(nn.Module):
         return constant_velocity(obs_rel, self.config.pred_len)
 
 
+def cv_kalman_filter(config: RuleConfig) -> KalmanFilter:
+    """filterpy's filter set to the constant-velocity model of one track (state x, y, vx, vy).
+
+    The process noise is a white acceleration of ``accel_std`` (Q = G G' σ²); the initial
+    covariance is that of a velocity differenced from two measurements of ``meas_std``."""
+    dt, r2 = config.dt, config.meas_std**2
+    kf = KalmanFilter(dim_x=4, dim_z=2)
+    kf.F = np.eye(4)
+    kf.F[0, 2] = kf.F[1, 3] = dt
+    G = np.array([[dt * dt / 2, 0], [0, dt * dt / 2], [dt, 0], [0, dt]])
+    kf.Q = G @ G.T * config.accel_std**2
+    kf.H = np.eye(2, 4)
+    kf.R = np.eye(2) * r2
+    kf.P = np.diag([1.0, 1.0, 2.0 / dt**2, 2.0 / dt**2]) * r2
+    return kf
+
+
 class KalmanPredictor(nn.Module):
-    """Constant-velocity Kalman filter over the observed steps, then open-loop prediction."""
+    """Constant-velocity Kalman filter over the observed steps, then open-loop prediction.
+
+    Each track runs through filterpy's :class:`~filterpy.kalman.KalmanFilter` in float64 (the
+    model of :func:`cv_kalman_filter`, started from the first position and the first step's
+    velocity); the output comes back in the input's dtype and device."""
 
     def __init__(self, config: RuleConfig | None = None) -> None:
         super().__init__()
@@ -116,26 +139,17 @@ class KalmanPredictor(nn.Module):
 
     def forward(self, obs_rel: torch.Tensor) -> torch.Tensor:
         c = self.config
-        B = obs_rel.shape[0]
-        dt, dtype, dev = c.dt, obs_rel.dtype, obs_rel.device
-        F = torch.eye(4, dtype=dtype, device=dev)
-        F[0, 2] = F[1, 3] = dt
-        G = torch.tensor([[dt * dt / 2, 0], [0, dt * dt / 2], [dt, 0], [0, dt]], dtype=dtype)
-        Q = (G @ G.T).to(dev) * c.accel_std**2
-        H = torch.eye(2, 4, dtype=dtype, device=dev)
-        Rm = torch.eye(2, dtype=dtype, device=dev) * c.meas_std**2
-        x = torch.cat([obs_rel[:, 0], (obs_rel[:, 1] - obs_rel[:, 0]) / dt], -1)
-        P = torch.diag(torch.tensor([1.0, 1.0, 2.0 / dt**2, 2.0 / dt**2], dtype=dtype))
-        P = (P.to(dev) * c.meas_std**2).expand(B, 4, 4)
-        for t in range(1, obs_rel.shape[1]):
-            x = x @ F.T
-            P = F @ P @ F.T + Q
-            S = H @ P @ H.T + Rm
-            Kg = P @ H.T @ torch.linalg.inv(S)
-            x = x + (Kg @ (obs_rel[:, t] - x @ H.T)[..., None])[..., 0]
-            P = (torch.eye(4, dtype=dtype, device=dev) - Kg @ H) @ P
-        out = []
-        for _ in range(c.pred_len):
-            x = x @ F.T
-            out.append(x[:, :2])
-        return torch.stack(out, 1)
+        obs = obs_rel.detach().cpu().numpy().astype(np.float64)
+        kf = cv_kalman_filter(c)
+        P0 = kf.P.copy()
+        out = np.empty((obs.shape[0], c.pred_len, 2))
+        for b, track in enumerate(obs):
+            kf.x = np.concatenate([track[0], (track[1] - track[0]) / c.dt])[:, None]
+            kf.P = P0.copy()
+            for z in track[1:]:
+                kf.predict()
+                kf.update(z)
+            for k in range(c.pred_len):
+                kf.predict()
+                out[b, k] = kf.x[:2, 0]
+        return torch.as_tensor(out, dtype=obs_rel.dtype, device=obs_rel.device)
