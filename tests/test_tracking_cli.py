@@ -159,3 +159,23 @@ def test_tracks_container_filters():
     assert len(Tracks.empty()) == 0
     with pytest.raises(ValueError, match="must agree"):
         Tracks(np.array([1, 2]), np.zeros((3, 4)), np.ones(2), np.zeros(2))
+
+
+def test_track_video_frames_are_the_pipelines_rgb_images(example_clip):
+    """``track --video`` decodes through mtvideo.video: the same RGB images OpenCV decodes (the
+    former decoder here), in order, and the header's frame rate."""
+    import cv2
+    import numpy as np
+
+    from mtvideo.tracking.run import _video_frames
+
+    frames, fps = _video_frames(example_clip)
+    assert fps == pytest.approx(7.0)
+    cap = cv2.VideoCapture(str(example_clip))
+    try:
+        for _ in range(10):
+            ok, bgr = cap.read()
+            assert ok
+            np.testing.assert_array_equal(next(frames), cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB))
+    finally:
+        cap.release()

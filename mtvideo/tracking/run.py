@@ -19,6 +19,7 @@ from mtvideo.tracking.boxes import xywh_to_xyxy
 from mtvideo.tracking.config import TrackerConfig
 from mtvideo.tracking.mot_io import MotRows, read_mot, write_mot_line
 from mtvideo.tracking.tracker import DeepOCSort
+from mtvideo.video import open_video
 
 log = logging.getLogger(__name__)
 DEFAULT_FPS = 25.0
@@ -41,24 +42,10 @@ class TrackSummary:
 
 
 def _video_frames(path: Path) -> tuple[Iterator[np.ndarray], float]:
-    import cv2
-
-    cap = cv2.VideoCapture(str(path))
-    if not cap.isOpened():
-        raise InputError("cannot open video", path)
-    fps = float(cap.get(cv2.CAP_PROP_FPS) or 0.0)
-
-    def frames() -> Iterator[np.ndarray]:
-        try:
-            while True:
-                ok, bgr = cap.read()
-                if not ok:
-                    return
-                yield cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
-        finally:
-            cap.release()
-
-    return frames(), fps
+    """The video's RGB images (decoded by :mod:`mtvideo.video`, as ``process`` decodes them) and
+    the frame rate its header states (0 if none; ``--fps`` overrides it)."""
+    reader = open_video(path)
+    return (frame.image for frame in reader), reader.info.fps_stored
 
 
 def track_detections(
