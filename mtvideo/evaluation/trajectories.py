@@ -76,6 +76,19 @@ def resolve_frames(tracks: ToolTracks, start_frame: int, fps: float | None) -> F
     return Frames(int(start_frame), float(fps), first, last)
 
 
+def analysed_frames(tracks: ToolTracks, frames: Frames) -> np.ndarray | None:
+    """The clip frames a run with ``--analysis-fps`` analysed (None: every frame), recomputed
+    with the pipeline's own rule from the summary's rate; exact for constant-rate videos."""
+    from mtvideo.pipeline.process import AnalysisClock
+
+    analysis = (tracks.summary or {}).get("analysis") or {}
+    if not analysis or analysis.get("every_frame", True):
+        return None
+    clock = AnalysisClock(frames.fps, float(analysis["fps"]))
+    clip = np.arange(frames.first, frames.last + 1)
+    return clip[[clock.take((f - frames.first) / frames.fps) for f in clip]]
+
+
 def to_self_frame(camera: Camera, xy_world: np.ndarray) -> np.ndarray:
     """World XY → the camera-centred frame of a self-calibrated run (origin at the camera's foot
     point, Y along the optical axis projected on the ground, X to the right)."""
@@ -214,6 +227,9 @@ def evaluate_trajectories(
     # ground truth of the frames the run covered, in the tool's frame numbering and BEV frame
     clip = frames.gt_to_clip(gt.frames)
     keep = (clip >= frames.first) & (clip <= frames.last)
+    analysed = analysed_frames(tracks, frames)
+    if analysed is not None:  # --analysis-fps: only the analysed frames have rows
+        keep &= np.isin(clip, analysed)
     if not keep.any():
         raise InputError(
             f"no ground-truth frame falls in the run's clip frames {frames.first}..{frames.last} "
@@ -233,6 +249,7 @@ def evaluate_trajectories(
             "start_frame": frames.start_frame,
             "clip_frames": [frames.first, frames.last],
             "gt_rows": len(gt),
+            "analysed_frames_only": analysed is not None,
             "gt_people": len(np.unique(gt.ids)),
             "tool_rows": len(tracks),
         },

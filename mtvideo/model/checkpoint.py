@@ -79,6 +79,11 @@ def checkpoint_payload(model, history: list[dict] | None = None) -> dict:
         "version": VERSION,
         "localizer": part(model.localizer, model.localizer_kind),
         "predictor": part(model.predictor, model.predictor_kind),
+        "time_base": {
+            "step_s": float(model.step_s),
+            "obs_len": int(model.obs_len),
+            "pred_len": int(model.pred_len),
+        },
         "history": list(history or []),
         "versions": _versions(),
         "created": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
@@ -116,7 +121,20 @@ def model_from_payload(payload: dict, where: str | Path = "<checkpoint>"):
             msg = str(exc).splitlines()[0]
             raise InputError(f"{part} weights do not fit its config: {msg}", where) from exc
         mods.append(module)
-    return MonoTransmotion(*mods)
+    model = MonoTransmotion(*mods)
+    base = payload.get("time_base")
+    if base is not None:
+        want = {"obs_len": model.obs_len, "pred_len": model.pred_len}
+        got = {k: base.get(k) for k in want}
+        step = base.get("step_s")
+        if got != want or not (isinstance(step, int | float) and step > 0):
+            raise InputError(
+                f"time_base {base} does not fit the predictor (obs_len {model.obs_len}, "
+                f"pred_len {model.pred_len}) or has no step_s > 0",
+                where,
+            )
+        model.step_s = float(step)
+    return model
 
 
 def load_checkpoint(path: str | Path, device: str = "cpu"):

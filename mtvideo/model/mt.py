@@ -72,6 +72,10 @@ def _as_tensor(a, dtype=torch.float32) -> torch.Tensor:
     return torch.as_tensor(np.asarray(a), dtype=dtype)
 
 
+#: the paper's 2 Hz, the time base of checkpoints that do not record one
+STEP_S = 0.5
+
+
 class MonoTransmotion(nn.Module):
     """BEV localization from 2D poses followed by trajectory prediction."""
 
@@ -79,6 +83,9 @@ class MonoTransmotion(nn.Module):
         super().__init__()
         self.localizer = localizer
         self.predictor = predictor
+        #: seconds between the model's steps (its time base, with ``obs_len`` and ``pred_len``);
+        #: saved in and read from checkpoints
+        self.step_s = STEP_S
 
     @property
     def localizer_kind(self) -> str:

@@ -48,9 +48,15 @@ KEYPOINT_COLUMNS: tuple[tuple[str, str], ...] = tuple(
 CSV_DECIMALS = {"time_s": 4, "x1": 1, "y1": 1, "x2": 1, "y2": 1, "score": 3}
 
 
-def columns(keypoints: bool) -> tuple[tuple[str, str], ...]:
-    """(name, dtype) of every column, with the 51 keypoint columns when asked for."""
-    return BASE_COLUMNS + (KEYPOINT_COLUMNS if keypoints else ())
+def columns(keypoints: bool, pred_steps: int = PRED_STEPS) -> tuple[tuple[str, str], ...]:
+    """(name, dtype) of every column for a model predicting ``pred_steps`` steps, with the 51
+    keypoint columns when asked for."""
+    base = BASE_COLUMNS
+    if pred_steps != PRED_STEPS:
+        pred = tuple((f"pred{k}_{a}_m", "float64") for k in range(1, pred_steps + 1) for a in "xy")
+        start = BASE_COLUMNS.index(("pred1_x_m", "float64"))
+        base = BASE_COLUMNS[:start] + pred + BASE_COLUMNS[start + 2 * PRED_STEPS :]
+    return base + (KEYPOINT_COLUMNS if keypoints else ())
 
 
 def csv_decimals(name: str) -> int:

@@ -34,6 +34,7 @@ class TrackHistory:
         max_gap_s: the longest gap between two observations that is bridged by interpolation.
         forget_after_s: tracks not seen for this long are dropped.
         steps: steps per window (the model's observed length).
+        step_s: time between steps (the model's time base).
 
     Any (K, 3) rows of x, y, confidence can be kept, e.g. (1, 3) ground positions.
     """
@@ -44,13 +45,15 @@ class TrackHistory:
         max_gap_s: float = 0.75,
         forget_after_s: float = 5.0,
         steps: int = OBS_STEPS,
+        step_s: float = STEP_S,
     ) -> None:
         self.fps = float(fps)
         self.tolerance_s = 0.5 / self.fps + 1e-6
         self.max_gap_s = max_gap_s
         self.forget_after_s = forget_after_s
         self.steps = steps
-        self.horizon_s = STEP_S * (steps - 1) + max_gap_s + 1.0 / self.fps
+        self.step_s = step_s
+        self.horizon_s = step_s * (steps - 1) + max_gap_s + 1.0 / self.fps
         self._tracks: dict[int, _Track] = {}
 
     def __len__(self) -> int:
@@ -88,7 +91,7 @@ class TrackHistory:
         times = np.fromiter(trk.times, dtype=np.float64, count=len(trk.times))
         steps: list[np.ndarray] = []
         for k in range(self.steps):
-            sample = self._sample(times, trk.keypoints, now_s - STEP_S * k)
+            sample = self._sample(times, trk.keypoints, now_s - self.step_s * k)
             if sample is None:
                 break
             steps.append(sample)

@@ -18,7 +18,7 @@ import numpy as np
 
 from mtvideo.camera import Camera
 from mtvideo.pipeline.fusion import fuse_ground, ground_position
-from mtvideo.pipeline.history import STEP_S, TrackHistory
+from mtvideo.pipeline.history import TrackHistory
 
 #: the body height taken where the model's box height is unknown (m), for the distance to the
 #: body centre
@@ -28,8 +28,10 @@ FALLBACK_BODY_HEIGHT_M = 1.72
 class GroundHistory:
     """Each track's ground positions over time, sampled at the model's 2 Hz steps."""
 
-    def __init__(self, fps: float, max_gap_s: float, forget_after_s: float, steps: int) -> None:
-        self._h = TrackHistory(fps, max_gap_s, forget_after_s, steps=steps)
+    def __init__(
+        self, fps: float, max_gap_s: float, forget_after_s: float, steps: int, step_s: float
+    ) -> None:
+        self._h = TrackHistory(fps, max_gap_s, forget_after_s, steps, step_s)
 
     def add(self, ids: np.ndarray, time_s: float, xy: np.ndarray) -> None:
         for tid, p in zip(ids, xy, strict=True):
@@ -80,6 +82,7 @@ class TrajectoryStage:
         self.K = camera.K.astype(np.float32)
         self.obs_steps = int(mt.obs_len)
         self.pred_steps = int(mt.pred_len)
+        self.step_s = float(mt.step_s)
         self.positions = positions
         self.pose_std_deg = pose_std_deg
 
@@ -136,7 +139,7 @@ class TrajectoryStage:
         heading = np.full(m, np.nan)
         two = n >= 2
         if two.any():
-            v = (steps[two, -1] - steps[two, -2]) / STEP_S
+            v = (steps[two, -1] - steps[two, -2]) / self.step_s
             speed[two] = np.linalg.norm(v, axis=1)
             heading[two] = np.degrees(np.arctan2(v[:, 1], v[:, 0]))
         return speed, heading
@@ -154,5 +157,5 @@ class TrajectoryStage:
         gap = np.linalg.norm(pred[full] - self.camera.center_world[:2], axis=-1)  # (F, P)
         k = np.nanargmin(np.where(np.isfinite(gap), gap, np.inf), axis=1)
         closest_m[full] = gap[np.arange(len(k)), k]
-        closest_s[full] = (k + 1) * STEP_S
+        closest_s[full] = (k + 1) * self.step_s
         return pred, closest_m, closest_s

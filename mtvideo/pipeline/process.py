@@ -155,9 +155,10 @@ def build_stages(models, settings, source, camera, fps: float) -> FrameStages:
         appearance=settings.appearance,
         cmc=settings.cmc,
     )
-    gap, forget, steps = settings.history_max_gap_s, settings.history_forget_s, models.mt.obs_len
-    history = TrackHistory(fps, gap, forget, steps)
-    positions = GroundHistory(fps, gap, forget, steps)
+    gap, forget = settings.history_max_gap_s, settings.history_forget_s
+    steps, step_s = models.mt.obs_len, models.mt.step_s  # the checkpoint's time base
+    history = TrackHistory(fps, gap, forget, steps, step_s)
+    positions = GroundHistory(fps, gap, forget, steps, step_s)
     tilt_std = float(camera.extra.get("pose_std_deg", 0.0))
     trajectories = TrajectoryStage(models.mt, camera, settings.ground_fusion, positions, tilt_std)
     offline = None

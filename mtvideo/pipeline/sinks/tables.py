@@ -41,9 +41,9 @@ class _TableSink:
 
 def open_csv(path: Path, ctx: RunContext) -> _TableSink:
     keypoints = ctx.settings.keypoints
-    return _TableSink(CsvSink(path, schema.columns(keypoints)), keypoints)
+    return _TableSink(CsvSink(path, schema.columns(keypoints, ctx.pred_steps)), keypoints)
 
 
 def open_parquet(path: Path, ctx: RunContext) -> _TableSink:
     meta = {"mtvideo": json.dumps(ctx.metadata, default=str)}
-    return _TableSink(ParquetSink(path, schema.columns(True), meta), True)
+    return _TableSink(ParquetSink(path, schema.columns(True, ctx.pred_steps), meta), True)
