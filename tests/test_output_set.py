@@ -58,7 +58,7 @@ INJECTIONS = {
     "table_writer": ("mtvideo.outputs.tables.CsvSink.write", 13),
     "bev_plot": ("mtvideo.pipeline.sinks.bev.plot_bev", 1),
     "summary": ("mtvideo.pipeline.sinks.summary._write", 1),
-    "manifest": ("mtvideo.pipeline.sinks.manifest.file_sha256", 1),
+    "manifest": ("mtvideo.pipeline.sinks.manifest.file_digest", 1),
 }
 
 

@@ -24,10 +24,6 @@ if TYPE_CHECKING:
 MANIFEST_VERSION = 1
 
 
-def file_sha256(path: Path) -> str:
-    return file_digest(path)
-
-
 def versions_for(settings: ProcessSettings) -> dict:
     """Versions that make outputs differ: mtvideo, the MonoTransmotion weights, the pose backend."""
     from mtvideo.paths import PACKAGE_WEIGHTS
@@ -36,7 +32,7 @@ def versions_for(settings: ProcessSettings) -> dict:
     if model is None:
         shipped = sorted(PACKAGE_WEIGHTS.glob("*.pt")) if PACKAGE_WEIGHTS.is_dir() else []
         model = shipped[0] if shipped else None
-    model_sha = file_sha256(Path(model)) if model is not None and Path(model).is_file() else None
+    model_sha = file_digest(Path(model)) if model is not None and Path(model).is_file() else None
     return {"mtvideo": __version__, "model_sha256": model_sha, "pose": settings.pose}
 
 
@@ -99,6 +95,6 @@ def is_complete(path: Path, video: Path, settings_sha256: str, versions: dict) -
         out = path.with_name(name)
         if not out.is_file() or out.stat().st_size != out_size:
             return False, f"output {name} missing or incomplete"
-    if data.get("input_sha256") != file_sha256(video):
+    if data.get("input_sha256") != file_digest(video):
         return False, "input changed"
     return True, "complete"

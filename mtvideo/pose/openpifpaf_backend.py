@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from mtvideo.errors import InputError, ResourceError
+from mtvideo.io_utils import file_digest
 from mtvideo.pose.base import PoseEstimator, check_frame, resolve_device
 from mtvideo.pose.types import N_KEYPOINTS, Person
 from mtvideo.pose.weights import (
@@ -30,7 +31,6 @@ from mtvideo.pose.weights import (
     CheckpointSource,
     fetch_openpifpaf_checkpoint,
     resolve_openpifpaf_checkpoint,
-    sha256_file,
 )
 
 LOG = logging.getLogger(__name__)
@@ -220,7 +220,7 @@ class OpenPifpafEstimator(PoseEstimator):
 
     def _weights_sha256(self) -> str:
         if self._sha256 is None:
-            self._sha256 = sha256_file(self.checkpoint_path)
+            self._sha256 = file_digest(self.checkpoint_path)
         return self._sha256
 
     def describe(self) -> dict[str, Any]:

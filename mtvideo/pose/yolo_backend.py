@@ -18,9 +18,10 @@ from typing import Any
 import numpy as np
 
 from mtvideo.errors import InputError
+from mtvideo.io_utils import file_digest
 from mtvideo.pose.base import PoseEstimator, check_frame, resolve_device
 from mtvideo.pose.types import N_KEYPOINTS, Person
-from mtvideo.pose.weights import resolve_yolo_weights, sha256_file
+from mtvideo.pose.weights import resolve_yolo_weights
 
 LOG = logging.getLogger(__name__)
 
@@ -137,7 +138,7 @@ class YoloPoseEstimator(PoseEstimator):
 
     def _weights_sha256(self) -> str:
         if self._sha256 is None:
-            self._sha256 = sha256_file(self.weights)
+            self._sha256 = file_digest(self.weights)
         return self._sha256
 
     def describe(self) -> dict[str, Any]:

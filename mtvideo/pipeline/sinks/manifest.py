@@ -10,7 +10,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from mtvideo.batch.manifest import Manifest, file_sha256, settings_hash, versions_for
+from mtvideo.batch.manifest import Manifest, settings_hash, versions_for
+from mtvideo.io_utils import file_digest
 from mtvideo.pipeline.sinks.base import RunContext, RunRecord
 from mtvideo.pipeline.sinks.files import FinalFileSink
 
@@ -26,7 +27,7 @@ def open_manifest(path: Path, ctx: RunContext) -> FinalFileSink:
         }
         manifest = Manifest(
             input_size=video.stat().st_size,
-            input_sha256=file_sha256(video),
+            input_sha256=file_digest(video),
             settings_sha256=settings_hash(settings.manifest_dict()),
             versions=versions_for(settings),
             outputs=outputs,
