@@ -10,7 +10,7 @@ import typer
 from rich.table import Table
 
 from mtvideo.cli.console import console, err_console, progress_bar
-from mtvideo.errors import MtvideoError
+from mtvideo.errors import InputError, MtvideoError
 from mtvideo.pipeline.settings import ProcessSettings
 
 _D = ProcessSettings()  # the single source of defaults
@@ -69,6 +69,13 @@ def process(
             help="Fuse the learned distance with the feet on the ground (needs --camera)."
         ),
     ] = _D.ground_fusion,
+    tracker_option: Annotated[
+        list[str] | None,
+        typer.Option(
+            help="A further tracker setting as NAME=VALUE, repeatable (e.g. max_age=40, "
+            "min_hits=2, iou_threshold=0.25; see docs/tracking.md)."
+        ),
+    ] = None,
     complete_tracks: Annotated[
         bool,
         typer.Option(
@@ -139,6 +146,7 @@ def process(
         appearance=appearance,
         cmc=cmc,
         ground_fusion=ground_fusion,
+        tracker_options=_tracker_options(tracker_option or []),
         complete_tracks=complete_tracks,
         interpolate_gap_s=interpolate_gap,
         self_calibration=self_calibration,
@@ -174,6 +182,23 @@ def process(
         err_console.print("interrupted, re-run to resume")
         raise typer.Exit(INTERRUPTED_EXIT) from None
     raise typer.Exit(code)
+
+
+def _tracker_options(items: list[str]) -> dict:
+    """``NAME=VALUE`` strings → settings; values are read as JSON (numbers, true/false, null)
+    and otherwise kept as text."""
+    import json
+
+    out = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        if not sep or not name.strip():
+            raise InputError(f"--tracker-option takes NAME=VALUE, got {item!r}")
+        try:
+            out[name.strip()] = json.loads(text)
+        except json.JSONDecodeError:
+            out[name.strip()] = text
+    return out
 
 
 def _process_one(path: Path, settings: ProcessSettings, force: bool) -> None:

@@ -154,6 +154,7 @@ def build_stages(models, settings, source, camera, fps: float) -> FrameStages:
         det_thresh=settings.det_thresh,
         appearance=settings.appearance,
         cmc=settings.cmc,
+        **settings.tracker_options,
     )
     gap, forget = settings.history_max_gap_s, settings.history_forget_s
     steps, step_s = models.mt.obs_len, models.mt.step_s  # the checkpoint's time base

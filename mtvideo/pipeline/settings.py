@@ -46,6 +46,9 @@ class ProcessSettings:
         keypoint_threshold: keypoints below this confidence count as missing for the model
             (None: the pose backend's own, see ``PoseEstimator.model_keypoint_threshold``).
         tracker: the tracker by registered name (:mod:`mtvideo.tracking.registry`).
+        tracker_options: further settings of that tracker by name (for Deep OC-SORT the fields
+            of :class:`~mtvideo.tracking.config.TrackerConfig`, e.g. ``{"max_age": 40}``);
+            ``det_thresh``, ``appearance`` and ``cmc`` have their own fields.
         complete_tracks: offline, output every frame in which a confirmed track was matched,
             also those before its confirmation (:mod:`mtvideo.tracking.offline`).
         interpolate_gap_s: offline, bridge a track's gaps up to this long by interpolating its
@@ -80,6 +83,7 @@ class ProcessSettings:
     analysis_fps: float = DEFAULT_ANALYSIS_FPS
     keypoint_threshold: float | None = None
     tracker: str = "deepocsort"
+    tracker_options: dict = field(default_factory=dict)
     complete_tracks: bool = True
     interpolate_gap_s: float = 1.0
     self_calibration: bool = True
@@ -100,6 +104,9 @@ class ProcessSettings:
             raise InputError(
                 f"--analysis-fps must be 0 (every frame) or > 0, got {self.analysis_fps}"
             )
+        own = sorted({"det_thresh", "appearance", "cmc"} & set(self.tracker_options))
+        if own:
+            raise InputError(f"--tracker-option {own[0]}: use --{own[0].replace('_', '-')}")
         if not (0.0 <= self.interpolate_gap_s <= 10.0):
             raise InputError(
                 f"--interpolate-gap must be in [0, 10] s, got {self.interpolate_gap_s}"

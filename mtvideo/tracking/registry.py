@@ -43,8 +43,14 @@ class DeepOCSortTracker:
 
         unknown = sorted(set(settings) - set(TrackerConfig.field_names()))
         if unknown:
-            raise InputError(f"deepocsort has no setting {', '.join(unknown)}")
-        self.config = TrackerConfig(**settings)
+            known = ", ".join(TrackerConfig.field_names())
+            raise InputError(
+                f"--tracker-option {unknown[0]}: deepocsort has no such setting (it has {known})"
+            )
+        try:
+            self.config = TrackerConfig(**settings)
+        except (TypeError, ValueError) as exc:
+            raise InputError(f"--tracker-option: {exc}") from None
         self._tracker = DeepOCSort(self.config, fps=fps)
 
     @property
