@@ -175,3 +175,24 @@ def test_evaluate_command_with_released_weights(tmp_path):
     res = CliRunner().invoke(app, args, terminal_width=200)
     assert res.exit_code == 0, res.output
     assert "pred ADE" in res.output
+
+
+@pytest.mark.parametrize(
+    ("localizer", "predictor"), [("monoloco", "cv"), ("transformer", "kalman")]
+)
+def test_every_registered_kind_round_trips_through_a_checkpoint(tmp_path, localizer, predictor):
+    """One table (mtvideo.model.kinds) builds the modules, names them and reads their configs
+    back; the train CLI offers exactly its localizers."""
+    from mtvideo.cli.model import LocalizerKind
+    from mtvideo.model.kinds import LOCALIZERS, PREDICTORS
+
+    assert {k.value for k in LocalizerKind} == set(LOCALIZERS)
+    assert {"cv", "kalman"} <= set(PREDICTORS)
+    model = build_model(localizer=localizer, predictor=predictor)
+    assert (model.localizer_kind, model.predictor_kind) == (localizer, predictor)
+    path = tmp_path / "m.pt"
+    save_checkpoint(path, model)
+    back, _ = load_checkpoint(path)
+    assert (back.localizer_kind, back.predictor_kind) == (localizer, predictor)
+    assert back.localizer.config == model.localizer.config
+    assert back.predictor.config == model.predictor.config

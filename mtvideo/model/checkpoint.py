@@ -25,7 +25,7 @@ import torch
 
 from mtvideo.errors import InputError, ResourceError
 from mtvideo.io_utils import atomic_path
-from mtvideo.model.baselines import MonoLocoConfig, RuleConfig
+from mtvideo.model.kinds import PARTS
 from mtvideo.model.localizer import LocalizerConfig
 from mtvideo.model.predictor import PredictorConfig
 
@@ -34,17 +34,10 @@ log = logging.getLogger(__name__)
 FORMAT = "mtvideo-monotransmotion"
 VERSION = 1
 DEFAULT_WEIGHTS = "monotransmotion.pt"
-CONFIG_TYPES = {
-    ("localizer", "transformer"): LocalizerConfig,
-    ("localizer", "monoloco"): MonoLocoConfig,
-    ("predictor", "transformer"): PredictorConfig,
-    ("predictor", "cv"): RuleConfig,
-    ("predictor", "kalman"): RuleConfig,
-}
 
 
 def _config(part: str, kind: str, config):
-    cls = CONFIG_TYPES[(part, kind)]
+    cls = PARTS[part][kind].config
     if config is None:
         return cls()
     if isinstance(config, cls):
@@ -55,12 +48,10 @@ def _config(part: str, kind: str, config):
 
 def make_module(part: str, kind: str, config=None):
     """Instantiate the ``part`` ("localizer"/"predictor") of ``kind`` with its config."""
-    from mtvideo.model.mt import LOCALIZERS, PREDICTORS
-
-    registry = LOCALIZERS if part == "localizer" else PREDICTORS
+    registry = PARTS[part]
     if kind not in registry:
         raise InputError(f"unknown {part} kind {kind!r}; use one of {', '.join(registry)}")
-    return registry[kind](_config(part, kind, config))
+    return registry[kind].module(_config(part, kind, config))
 
 
 def _versions() -> dict:

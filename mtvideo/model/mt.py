@@ -14,13 +14,10 @@ import numpy as np
 import torch
 from torch import nn
 
-from mtvideo.model.baselines import ConstantVelocity, KalmanPredictor, MonoLocoMLP
+from mtvideo.model.baselines import MonoLocoMLP
 from mtvideo.model.geometry import cam_to_world, normalize_keypoints
-from mtvideo.model.localizer import Localizer, decode
-from mtvideo.model.predictor import Predictor
-
-LOCALIZERS = {"transformer": Localizer, "monoloco": MonoLocoMLP}
-PREDICTORS = {"transformer": Predictor, "cv": ConstantVelocity, "kalman": KalmanPredictor}
+from mtvideo.model.kinds import kind_of
+from mtvideo.model.localizer import decode
 
 
 @dataclass(frozen=True, eq=False)
@@ -89,11 +86,11 @@ class MonoTransmotion(nn.Module):
 
     @property
     def localizer_kind(self) -> str:
-        return next(k for k, c in LOCALIZERS.items() if isinstance(self.localizer, c))
+        return kind_of("localizer", self.localizer)
 
     @property
     def predictor_kind(self) -> str:
-        return next(k for k, c in PREDICTORS.items() if isinstance(self.predictor, c))
+        return kind_of("predictor", self.predictor)
 
     @property
     def obs_len(self) -> int:
