@@ -16,12 +16,31 @@ import numpy as np
 from mtvideo.camera import Camera
 from mtvideo.outputs.bev import ViewExtent, grid_step, view_extent
 from mtvideo.outputs.colors import track_color
+from mtvideo.pose.types import Keypoint
 
-#: COCO skeleton edges (0-based keypoint indices).
+_K = Keypoint
+#: the COCO skeleton's edges
 SKELETON = (
-    (15, 13), (13, 11), (16, 14), (14, 12), (11, 12), (5, 11), (6, 12), (5, 6), (5, 7),
-    (6, 8), (7, 9), (8, 10), (1, 2), (0, 1), (0, 2), (1, 3), (2, 4), (3, 5), (4, 6),
-)  # fmt: skip
+    (_K.LEFT_ANKLE, _K.LEFT_KNEE),
+    (_K.LEFT_KNEE, _K.LEFT_HIP),
+    (_K.RIGHT_ANKLE, _K.RIGHT_KNEE),
+    (_K.RIGHT_KNEE, _K.RIGHT_HIP),
+    (_K.LEFT_HIP, _K.RIGHT_HIP),
+    (_K.LEFT_SHOULDER, _K.LEFT_HIP),
+    (_K.RIGHT_SHOULDER, _K.RIGHT_HIP),
+    (_K.LEFT_SHOULDER, _K.RIGHT_SHOULDER),
+    (_K.LEFT_SHOULDER, _K.LEFT_ELBOW),
+    (_K.RIGHT_SHOULDER, _K.RIGHT_ELBOW),
+    (_K.LEFT_ELBOW, _K.LEFT_WRIST),
+    (_K.RIGHT_ELBOW, _K.RIGHT_WRIST),
+    (_K.LEFT_EYE, _K.RIGHT_EYE),
+    (_K.NOSE, _K.LEFT_EYE),
+    (_K.NOSE, _K.RIGHT_EYE),
+    (_K.LEFT_EYE, _K.LEFT_EAR),
+    (_K.RIGHT_EYE, _K.RIGHT_EAR),
+    (_K.LEFT_EAR, _K.LEFT_SHOULDER),
+    (_K.RIGHT_EAR, _K.RIGHT_SHOULDER),
+)
 
 
 def _pt(xy: np.ndarray) -> tuple[int, int]:

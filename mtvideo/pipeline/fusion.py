@@ -18,13 +18,24 @@ from __future__ import annotations
 import numpy as np
 
 from mtvideo.camera import Camera, meet_plane, pixel_rays
+from mtvideo.pose.types import Keypoint
 
-ANKLES = (15, 16)
+ANKLES = (Keypoint.LEFT_ANKLE, Keypoint.RIGHT_ANKLE)
 #: ankle pixel error as a fraction of the person's pixel height (calibrated on the synthetic
 #: detector model; see docs/model_card.md), and a floor in pixels
 ANKLE_ERR_FRAC = 0.03
 ANKLE_ERR_MIN_PX = 1.5
 MIN_ANKLE_CONF = 0.3
+
+
+def ankle_midpoint(keypoints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The confidence-weighted midpoint (N, 2) of the ankles seen with at least
+    ``MIN_ANKLE_CONF``, and (N,) whether any was."""
+    conf = keypoints[:, ANKLES, 2]
+    w = np.where(conf >= MIN_ANKLE_CONF, conf, 0.0)
+    total = w.sum(axis=1)
+    uv = (keypoints[:, ANKLES, :2] * w[..., None]).sum(axis=1) / np.maximum(total, 1e-9)[:, None]
+    return uv, total > 0
 
 
 def ground_distance(
@@ -58,10 +69,7 @@ def ground_distance_arrays(
     sigma = np.full(n, np.nan)
     if n == 0:
         return dist, sigma
-    conf = kps[:, ANKLES, 2]
-    w = np.where(conf >= MIN_ANKLE_CONF, conf, 0.0)
-    usable = w.sum(axis=1) > 0
-    foot_uv = (kps[:, ANKLES, :2] * w[..., None]).sum(axis=1) / np.maximum(w.sum(1), 1e-9)[:, None]
+    foot_uv, usable = ankle_midpoint(kps)
     rays = pixel_rays(K, R, foot_uv)
     ground_all, hit = meet_plane(C, rays)
     ok = usable & hit
@@ -153,10 +161,7 @@ def ground_position(
     sigma = np.full(n, np.nan)
     if n == 0:
         return xy, sigma, np.zeros(0, bool)
-    conf = kps[:, ANKLES, 2]
-    w = np.where(conf >= MIN_ANKLE_CONF, conf, 0.0)
-    ankle_seen = w.sum(axis=1) > 0
-    ankle_uv = (kps[:, ANKLES, :2] * w[..., None]).sum(axis=1) / np.maximum(w.sum(1), 1e-9)[:, None]
+    ankle_uv, ankle_seen = ankle_midpoint(kps)
     ankle_xy, ankle_hit = camera.meet_plane(camera.rays_world(ankle_uv), ANKLE_HEIGHT_M)
     bottom = np.c_[0.5 * (boxes[:, 0] + boxes[:, 2]), boxes[:, 3]]
     box_xy, box_hit = camera.ground_point(bottom)

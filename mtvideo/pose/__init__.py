@@ -13,11 +13,12 @@ from mtvideo.pose.base import PoseEstimator, backend_names, create_estimator, re
 from mtvideo.pose.jsonio import PoseFrame, PoseJsonlWriter, iter_poses, read_pifpaf_json, read_poses
 from mtvideo.pose.run import PoseRunSummary, run_poses
 from mtvideo.pose.select import PoseSelection, pose_choices, select_estimator
-from mtvideo.pose.types import COCO_KEYPOINTS, N_KEYPOINTS, Person, stack_people
+from mtvideo.pose.types import COCO_KEYPOINTS, N_KEYPOINTS, Keypoint, Person, stack_people
 
 __all__ = [
     "COCO_KEYPOINTS",
     "N_KEYPOINTS",
+    "Keypoint",
     "Person",
     "PoseEstimator",
     "PoseFrame",

@@ -8,15 +8,36 @@ pixels (OpenPifpaf's order), a box and a score. Backends convert their own resul
 from __future__ import annotations
 
 from dataclasses import dataclass
+from enum import IntEnum
 
 import numpy as np
 
-COCO_KEYPOINTS: tuple[str, ...] = (
-    "nose", "left_eye", "right_eye", "left_ear", "right_ear",
-    "left_shoulder", "right_shoulder", "left_elbow", "right_elbow",
-    "left_wrist", "right_wrist", "left_hip", "right_hip",
-    "left_knee", "right_knee", "left_ankle", "right_ankle",
-)  # fmt: skip
+
+class Keypoint(IntEnum):
+    """The 17 COCO keypoints by name, valued by their index in a person's keypoint array: write
+    ``kps[:, Keypoint.LEFT_ANKLE]``, never ``kps[:, 15]``."""
+
+    NOSE = 0
+    LEFT_EYE = 1
+    RIGHT_EYE = 2
+    LEFT_EAR = 3
+    RIGHT_EAR = 4
+    LEFT_SHOULDER = 5
+    RIGHT_SHOULDER = 6
+    LEFT_ELBOW = 7
+    RIGHT_ELBOW = 8
+    LEFT_WRIST = 9
+    RIGHT_WRIST = 10
+    LEFT_HIP = 11
+    RIGHT_HIP = 12
+    LEFT_KNEE = 13
+    RIGHT_KNEE = 14
+    LEFT_ANKLE = 15
+    RIGHT_ANKLE = 16
+
+
+#: the keypoints' names in array order (``"left_ankle"``, ...), as the tables' columns spell them
+COCO_KEYPOINTS: tuple[str, ...] = tuple(k.name.lower() for k in Keypoint)
 N_KEYPOINTS = len(COCO_KEYPOINTS)
 
 

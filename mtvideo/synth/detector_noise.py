@@ -29,15 +29,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mtvideo.pose.types import N_KEYPOINTS
+from mtvideo.pose.types import N_KEYPOINTS, Keypoint
 from mtvideo.synth.skeleton import FLIP_INDEX, LEFT, RIGHT
 
 # COCO OKS per-keypoint sigmas (annotation spread relative to object scale).
 OKS_SIGMAS = np.array([0.026, 0.025, 0.025, 0.035, 0.035, 0.079, 0.079, 0.072, 0.072,
                        0.062, 0.062, 0.107, 0.107, 0.087, 0.087, 0.089, 0.089])  # fmt: skip
-FACE = np.arange(N_KEYPOINTS) < 3  # nose, eyes
-ARMS = np.isin(np.arange(N_KEYPOINTS), [5, 6, 7, 8, 9, 10])
-LEGS = np.isin(np.arange(N_KEYPOINTS), [11, 12, 13, 14, 15, 16])
+FACE = np.isin(np.arange(N_KEYPOINTS), [Keypoint.NOSE, Keypoint.LEFT_EYE, Keypoint.RIGHT_EYE])
+ARMS = np.isin(
+    np.arange(N_KEYPOINTS), [k for k in Keypoint if k.name.endswith(("SHOULDER", "ELBOW", "WRIST"))]
+)
+LEGS = np.isin(
+    np.arange(N_KEYPOINTS), [k for k in Keypoint if k.name.endswith(("HIP", "KNEE", "ANKLE"))]
+)
 
 
 # Per-keypoint defaults (COCO order), calibrated in docs/synth.md.

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mtvideo.pose.types import COCO_KEYPOINTS, N_KEYPOINTS
+from mtvideo.pose.types import COCO_KEYPOINTS, N_KEYPOINTS, Keypoint
 
 # Fractions of standing height. "_z" heights above the ground, "_x" forward offsets from the neck
 # axis, "_y" half-widths (left positive), limb segments as lengths.
@@ -34,25 +34,25 @@ PARAMS: tuple[str, ...] = tuple(ADULT_RATIOS)
 HEIGHT_RANGE = (1.1, 2.0)
 
 # Left/right keypoint pairs and the bones used for plausibility checks.
-LR_PAIRS: tuple[tuple[int, int], ...] = (
-    (1, 2),
-    (3, 4),
-    (5, 6),
-    (7, 8),
-    (9, 10),
-    (11, 12),
-    (13, 14),
-    (15, 16),
+LR_PAIRS: tuple[tuple[int, int], ...] = tuple(
+    (k, Keypoint[k.name.replace("LEFT_", "RIGHT_")]) for k in Keypoint if k.name.startswith("LEFT_")
 )
 FLIP_INDEX = np.arange(N_KEYPOINTS)
 for _l, _r in LR_PAIRS:
     FLIP_INDEX[_l], FLIP_INDEX[_r] = _r, _l
 LEFT = np.array([COCO_KEYPOINTS[i].startswith("left") for i in range(N_KEYPOINTS)])
 RIGHT = np.array([COCO_KEYPOINTS[i].startswith("right") for i in range(N_KEYPOINTS)])
+_K = Keypoint
 LIMBS: dict[str, tuple[int, int]] = {
-    "upper_arm_l": (5, 7), "upper_arm_r": (6, 8), "forearm_l": (7, 9), "forearm_r": (8, 10),
-    "thigh_l": (11, 13), "thigh_r": (12, 14), "shank_l": (13, 15), "shank_r": (14, 16),
-}  # fmt: skip
+    "upper_arm_l": (_K.LEFT_SHOULDER, _K.LEFT_ELBOW),
+    "upper_arm_r": (_K.RIGHT_SHOULDER, _K.RIGHT_ELBOW),
+    "forearm_l": (_K.LEFT_ELBOW, _K.LEFT_WRIST),
+    "forearm_r": (_K.RIGHT_ELBOW, _K.RIGHT_WRIST),
+    "thigh_l": (_K.LEFT_HIP, _K.LEFT_KNEE),
+    "thigh_r": (_K.RIGHT_HIP, _K.RIGHT_KNEE),
+    "shank_l": (_K.LEFT_KNEE, _K.LEFT_ANKLE),
+    "shank_r": (_K.RIGHT_KNEE, _K.RIGHT_ANKLE),
+}
 
 
 @dataclass(frozen=True)
