@@ -161,4 +161,5 @@ def test_bad_inputs_are_one_line_errors(tmp_path, gt_path):
     two_d = tmp_path / "gt2d.txt"
     two_d.write_text("1,1,10,10,20,40,1\n")
     res = runner.invoke(app, ["evaluate-trajectories", str(good), str(two_d)])
-    assert res.exit_code == 2 and "line 1: expected 10" in res.output
+    assert res.exit_code == 2 and "line 1: expected at least 9" in res.output
+    assert "no ground positions" in res.output

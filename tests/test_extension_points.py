@@ -19,6 +19,7 @@ from mtvideo.io_utils import temp_beside
 from mtvideo.pipeline.sinks import SinkSpec, register_sink, unregister_sink
 from mtvideo.pose.base import PoseEstimator, register_backend
 from mtvideo.pose.types import Person
+from mtvideo.tracking.boxes import iou_matrix
 from mtvideo.tracking.registry import register_tracker
 from mtvideo.tracking.types import Tracks
 
@@ -51,16 +52,6 @@ def open_frame_counts(path: Path, ctx) -> FrameCountSink:
 
 
 # -- a toy tracker: greedy IoU matching, no motion model
-def _iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    x1 = np.maximum(a[:, None, 0], b[None, :, 0])
-    y1 = np.maximum(a[:, None, 1], b[None, :, 1])
-    x2 = np.minimum(a[:, None, 2], b[None, :, 2])
-    y2 = np.minimum(a[:, None, 3], b[None, :, 3])
-    inter = np.clip(x2 - x1, 0, None) * np.clip(y2 - y1, 0, None)
-    area = lambda z: (z[:, 2] - z[:, 0]) * (z[:, 3] - z[:, 1])  # noqa: E731
-    return inter / (area(a)[:, None] + area(b)[None, :] - inter)
-
-
 class IouTracker:
     needs_image = False
 
@@ -75,7 +66,7 @@ class IouTracker:
         boxes = poses.boxes[keep]
         ids = np.zeros(len(boxes), np.int64)
         if len(self._boxes) and len(boxes):
-            iou = _iou(boxes, self._boxes)
+            iou = iou_matrix(boxes, self._boxes)
             for i in np.argsort(-iou.max(axis=1)):
                 j = int(np.argmax(iou[i]))
                 if iou[i, j] >= 0.3 and self._ids[j] not in ids:

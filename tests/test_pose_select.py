@@ -23,6 +23,7 @@ class _Fixed(PoseEstimator):
     """A stand-in backend: one person at the frame's centre."""
 
     name = "fixed"
+    model_keypoint_threshold = 0.2
 
     def __call__(self, frame_rgb):
         h, w = frame_rgb.shape[:2]

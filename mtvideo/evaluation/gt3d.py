@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from mtvideo.errors import InputError
-from mtvideo.tracking.mot_io import MotRows
+from mtvideo.tracking.mot_io import MotRows, parse_rows
 
 
 @dataclass(frozen=True, eq=False)
@@ -51,32 +51,12 @@ def read_gt3d(path: str | Path) -> GroundTruth3D:
     path = Path(path)
     if not path.is_file():
         raise InputError("ground-truth file not found", path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read ground-truth file ({exc.__class__.__name__})", path) from exc
     rows: list[list[float]] = []
-    for number, line in enumerate(text.splitlines(), start=1):
-        if not line.strip():
-            continue
-        fields = line.replace(" ", "").split(",")
-        if len(fields) < 9:
-            raise InputError(
-                f"line {number}: expected 10 comma-separated values (frame, id, left, top, "
-                f"width, height, conf, x_world_m, y_world_m, z_world_m), got {len(fields)}; "
-                "a 2D MOTChallenge file has no ground positions",
-                path,
-            )
-        try:
-            values = [float(v) for v in fields[:9]]
-        except ValueError:
-            raise InputError(
-                f"line {number}: not a number in {line.strip()[:60]!r}", path
-            ) from None
-        if not all(np.isfinite(values)):
-            raise InputError(f"line {number}: non-finite value in {line.strip()[:60]!r}", path)
-        if values[0] != int(values[0]) or values[0] < 1:
-            raise InputError(f"line {number}: frame must be an integer ≥ 1, got {fields[0]}", path)
+    columns = (
+        "frame, id, left, top, width, height, conf, x_world_m, y_world_m, z_world_m; "
+        "a 2D MOTChallenge file has no ground positions"
+    )
+    for number, values in parse_rows(path, "ground-truth", 9, columns):
         if values[4] <= 0 or values[5] <= 0:
             raise InputError(f"line {number}: box width and height must be > 0", path)
         if values[6] != 0:

@@ -5,21 +5,10 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from mtvideo.tracking.boxes import iou_matrix
+
 #: the IoU a tool box needs with a ground-truth box to count as that person
 MATCH_IOU = 0.3
-
-
-def iou_xyxy(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """(n, m) IoU of boxes a (n, 4) and b (m, 4), both x1, y1, x2, y2."""
-    x1 = np.maximum(a[:, None, 0], b[None, :, 0])
-    y1 = np.maximum(a[:, None, 1], b[None, :, 1])
-    x2 = np.minimum(a[:, None, 2], b[None, :, 2])
-    y2 = np.minimum(a[:, None, 3], b[None, :, 3])
-    inter = np.clip(x2 - x1, 0, None) * np.clip(y2 - y1, 0, None)
-    area_a = (a[:, 2] - a[:, 0]) * (a[:, 3] - a[:, 1])
-    area_b = (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1])
-    union = area_a[:, None] + area_b[None, :] - inter
-    return np.where(union > 0, inter / np.where(union > 0, union, 1.0), 0.0)
 
 
 def match_frames(
@@ -38,7 +27,7 @@ def match_frames(
     for f in np.intersect1d(tool_frames, gt_frames):
         ti = np.flatnonzero(tool_frames == f)
         gi = np.flatnonzero(gt_frames == f)
-        iou = iou_xyxy(tool_boxes[ti], gt_boxes[gi])
+        iou = iou_matrix(tool_boxes[ti], gt_boxes[gi])
         rows, cols = linear_sum_assignment(-iou)
         keep = iou[rows, cols] >= min_iou
         out[ti[rows[keep]]] = gi[cols[keep]]

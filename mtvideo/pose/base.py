@@ -7,7 +7,6 @@ naming a backend never imports torch, OpenPifpaf or Ultralytics until it is crea
 
 from __future__ import annotations
 
-import importlib
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from typing import Any, ClassVar
@@ -15,6 +14,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from mtvideo.errors import InputError, ResourceError
+from mtvideo.plugins import check_target, load_target
 from mtvideo.pose.types import Person
 
 #: the keypoint threshold of a poses file whose backend is unknown: OpenPifpaf's, whose JSON
@@ -90,8 +90,7 @@ def resolve_device(device: str = "auto") -> Any:
 
 def register_backend(name: str, target: str) -> None:
     """Register a backend class by import path, ``"package.module:ClassName"``."""
-    if ":" not in target:
-        raise ValueError(f"backend target must look like 'module:ClassName', got {target!r}")
+    check_target(target, "backend")
     _BACKENDS[name] = target
 
 
@@ -107,8 +106,7 @@ def backend_class(name: str) -> type[PoseEstimator]:
     except KeyError:
         known = ", ".join(sorted(_BACKENDS))
         raise InputError(f"unknown pose backend {name!r}; choose one of: auto, {known}") from None
-    module_name, _, attr = target.partition(":")
-    cls = getattr(importlib.import_module(module_name), attr)
+    cls = load_target(target)
     if not (isinstance(cls, type) and issubclass(cls, PoseEstimator)):
         raise TypeError(f"{target} is not a PoseEstimator subclass")
     if not isinstance(getattr(cls, "model_keypoint_threshold", None), float):

@@ -6,6 +6,7 @@ Detection files have id −1; ground truth uses the score column as the "conside
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import IO
@@ -50,6 +51,42 @@ class MotRows:
         return out
 
 
+COLUMNS_2D = "frame, id, left, top, width, height, score"
+
+
+def parse_rows(
+    path: Path, what: str, count: int, columns: str
+) -> Iterator[tuple[int, list[float]]]:
+    """(line number, the first ``count`` numbers) of every non-empty line of a MOTChallenge-style
+    file; a one-line :class:`InputError` naming the file and line for a short line, a value that
+    is not a finite number or a frame that is not an integer ≥ 1."""
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"cannot read {what} file ({exc.__class__.__name__})", path) from exc
+    for number, line in enumerate(text.splitlines(), start=1):
+        if not line.strip():
+            continue
+        fields = line.replace(" ", "").split(",")
+        if len(fields) < count:
+            raise InputError(
+                f"line {number}: expected at least {count} comma-separated values "
+                f"({columns}), got {len(fields)}",
+                path,
+            )
+        try:
+            values = [float(v) for v in fields[:count]]
+        except ValueError:
+            raise InputError(
+                f"line {number}: not a number in {line.strip()[:60]!r}", path
+            ) from None
+        if not all(np.isfinite(values)):
+            raise InputError(f"line {number}: non-finite value in {line.strip()[:60]!r}", path)
+        if values[0] != int(values[0]) or values[0] < 1:
+            raise InputError(f"line {number}: frame must be an integer ≥ 1, got {fields[0]}", path)
+        yield number, values
+
+
 def read_mot(
     path: str | Path, what: str = "detections", ordered: bool = True, allow_empty: bool = False
 ) -> MotRows:
@@ -61,32 +98,9 @@ def read_mot(
     if not path.is_file():
         raise InputError(f"{what} file not found", path)
     frames, ids, boxes, scores = [], [], [], []
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read {what} file ({exc.__class__.__name__})", path) from exc
     last_frame = 0
-    for number, line in enumerate(text.splitlines(), start=1):
-        if not line.strip():
-            continue
-        fields = line.replace(" ", "").split(",")
-        if len(fields) < 7:
-            raise InputError(
-                f"line {number}: expected at least 7 comma-separated values "
-                f"(frame, id, left, top, width, height, score), got {len(fields)}",
-                path,
-            )
-        try:
-            values = [float(v) for v in fields[:7]]
-        except ValueError:
-            raise InputError(
-                f"line {number}: not a number in {line.strip()[:60]!r}", path
-            ) from None
-        if not all(np.isfinite(values)):
-            raise InputError(f"line {number}: non-finite value in {line.strip()[:60]!r}", path)
+    for number, values in parse_rows(path, what, 7, COLUMNS_2D):
         frame = values[0]
-        if frame != int(frame) or frame < 1:
-            raise InputError(f"line {number}: frame must be an integer ≥ 1, got {fields[0]}", path)
         if values[4] < 0 or values[5] < 0:
             raise InputError(f"line {number}: negative box width or height", path)
         if ordered and frame < last_frame:

@@ -8,12 +8,12 @@ constructor takes the frame rate and its own settings by keyword.
 
 from __future__ import annotations
 
-import importlib
 from typing import Any, Protocol
 
 import numpy as np
 
 from mtvideo.errors import InputError
+from mtvideo.plugins import check_target, load_target
 from mtvideo.tracking.types import Poses, Tracks
 
 
@@ -77,8 +77,7 @@ _TRACKERS: dict[str, str] = {"deepocsort": "mtvideo.tracking.registry:DeepOCSort
 
 def register_tracker(name: str, target: str) -> None:
     """Register a tracker class by import path, ``"package.module:ClassName"``."""
-    if ":" not in target:
-        raise ValueError(f"tracker target must look like 'module:ClassName', got {target!r}")
+    check_target(target, "tracker")
     _TRACKERS[name] = target
 
 
@@ -93,5 +92,4 @@ def create_tracker(name: str, fps: float, **settings: Any) -> Tracker:
     except KeyError:
         known = ", ".join(sorted(_TRACKERS))
         raise InputError(f"--tracker: unknown tracker {name!r}; choose one of: {known}") from None
-    module, _, attr = target.partition(":")
-    return getattr(importlib.import_module(module), attr)(fps, **settings)
+    return load_target(target)(fps, **settings)

@@ -9,13 +9,13 @@ Finish order is registry order: the summary and the manifest come last.
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from mtvideo.pipeline.sinks.base import RunContext, RunRecord, Sink
+from mtvideo.plugins import check_target, load_target
 
 if TYPE_CHECKING:
     from mtvideo.pipeline.settings import ProcessSettings
@@ -57,8 +57,7 @@ class SinkSpec:
     table_format: str | None = None
 
     def open(self, path: Path, ctx: RunContext) -> Sink:
-        module, _, name = self.target.partition(":")
-        return getattr(importlib.import_module(module), name)(path, ctx)
+        return load_target(self.target)(path, ctx)
 
 
 _SINKS: dict[str, SinkSpec] = {}
@@ -68,6 +67,7 @@ _LAST = ("summary", "manifest")
 def register_sink(spec: SinkSpec) -> None:
     """Add (or replace) an output; outputs finish in registration order, summary and manifest
     last (the manifest records the size of every other file)."""
+    check_target(spec.target, "sink")
     _SINKS[spec.key] = spec
     for key in _LAST:  # keep them at the end, in this order
         if key in _SINKS:
