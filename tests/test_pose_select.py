@@ -58,7 +58,7 @@ def test_register_a_backend(monkeypatch):
     frames = [np.zeros((4, 6, 3), np.uint8)] * 3
     assert [len(p) for p in estimator.batch(frames)] == [1, 1, 1]  # default batch: one by one
     assert estimator.describe() == {"backend": "fixed"}
-    with pytest.raises(ValueError, match="module:ClassName"):
+    with pytest.raises(ValueError, match="module:attribute"):
         register_backend("bad", "no_colon")
 
 
