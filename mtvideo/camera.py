@@ -175,8 +175,15 @@ class Camera:
                 "'height_m' (simple pose)",
                 path,
             )
-        return cls(K=K, R_world_from_cam=R, center_world=C, dist=dist, image_size=size,
-                   source=str(path), pose_known=True)  # fmt: skip
+        return cls(
+            K=K,
+            R_world_from_cam=R,
+            center_world=C,
+            dist=dist,
+            image_size=size,
+            source=str(path),
+            pose_known=True,
+        )
 
     # -- geometry ---------------------------------------------------------------------------
 

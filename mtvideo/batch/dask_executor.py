@@ -47,9 +47,16 @@ def run_dask(
     try:
         futures = {}
         for index, job in enumerate(jobs):
-            fut = client.submit(_run_on_worker, job, settings_dict, Path(out_root).resolve(),
-                                settings_sha, versions, pure=False,
-                                key=f"mtvideo-{index}-{job.name}")  # fmt: skip
+            fut = client.submit(
+                _run_on_worker,
+                job,
+                settings_dict,
+                Path(out_root).resolve(),
+                settings_sha,
+                versions,
+                pure=False,
+                key=f"mtvideo-{index}-{job.name}",
+            )
             futures[fut] = index
         for fut in as_completed(futures):
             index = futures[fut]

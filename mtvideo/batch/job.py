@@ -75,13 +75,30 @@ def run_job(
     try:
         settings = settings_for(settings_dict, out_dir)
         result = process_video(job.path, settings, _models(settings), progress)
-        return JobResult(job.name, "done", result.frames, result.tracks,
-                         time.perf_counter() - t0, "", str(out_dir))  # fmt: skip
+        return JobResult(
+            job.name,
+            "done",
+            result.frames,
+            result.tracks,
+            time.perf_counter() - t0,
+            "",
+            str(out_dir),
+        )
     except MtvideoError as exc:
-        return JobResult(job.name, "failed", seconds=time.perf_counter() - t0, error=str(exc),
-                         output_dir=str(out_dir))  # fmt: skip
+        return JobResult(
+            job.name,
+            "failed",
+            seconds=time.perf_counter() - t0,
+            error=str(exc),
+            output_dir=str(out_dir),
+        )
     except Exception as exc:  # a bug must not stop the batch; keep the trace in the log
         log.debug("%s failed:\n%s", job.path, traceback.format_exc())
         message = f"{job.path}: internal error {type(exc).__name__}: {exc}"
-        return JobResult(job.name, "failed", seconds=time.perf_counter() - t0,
-                         error=" ".join(message.split()), output_dir=str(out_dir))  # fmt: skip
+        return JobResult(
+            job.name,
+            "failed",
+            seconds=time.perf_counter() - t0,
+            error=" ".join(message.split()),
+            output_dir=str(out_dir),
+        )

@@ -67,8 +67,9 @@ class _Slot:
 
     def __init__(self, ctx, args) -> None:
         self.tasks = ctx.Queue()
-        self.proc = ctx.Process(target=_worker, args=(self.tasks, *args), daemon=True,
-                                name="mtvideo-worker")  # fmt: skip
+        self.proc = ctx.Process(
+            target=_worker, args=(self.tasks, *args), daemon=True, name="mtvideo-worker"
+        )
         _start_ignoring_sigint(self.proc)
         self.index: int | None = None
 
@@ -140,8 +141,10 @@ def run_local(
                 slots[i] = _Slot(ctx, args)
                 if deaths_without_progress > 2 * n_workers:
                     for idx, job in reversed(pending):
-                        yield idx, JobResult(job.name, "failed",
-                                             error=f"{job.path}: workers keep dying")  # fmt: skip
+                        yield (
+                            idx,
+                            JobResult(job.name, "failed", error=f"{job.path}: workers keep dying"),
+                        )
                     pending.clear()
                 if pending:
                     slots[i].give(*pending.pop())

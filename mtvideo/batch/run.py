@@ -111,8 +111,15 @@ def run_batch(
         else:
             from mtvideo.batch.local import run_local
 
-            stream = run_local(todo_jobs, settings_dict, out_root, sha, versions,
-                               jobs or default_jobs(), on_progress)  # fmt: skip
+            stream = run_local(
+                todo_jobs,
+                settings_dict,
+                out_root,
+                sha,
+                versions,
+                jobs or default_jobs(),
+                on_progress,
+            )
         for k, result in stream:
             index = todo[k]
             results[index] = result

@@ -46,19 +46,37 @@ def run_batch_with_progress(
             bar.update(task, fps=rate())
 
         try:
-            result = run_batch(inputs, output, settings, jobs, executor, scheduler, force,
-                               on_start, on_result, on_progress)  # fmt: skip
+            result = run_batch(
+                inputs,
+                output,
+                settings,
+                jobs,
+                executor,
+                scheduler,
+                force,
+                on_start,
+                on_result,
+                on_progress,
+            )
         except BaseException:
             bar.live.transient = True  # the error or "interrupted" line is all that stays
             raise
-    table = Table(title=f"mtvideo batch: {len(result.jobs)} videos in {result.seconds:.1f} s",
-                  title_justify="left")  # fmt: skip
+    table = Table(
+        title=f"mtvideo batch: {len(result.jobs)} videos in {result.seconds:.1f} s",
+        title_justify="left",
+    )
     for col in ("video", "status", "frames", "people", "seconds", "error"):
         table.add_column(col, justify="right" if col in ("frames", "people", "seconds") else "left")
     style = {"done": "green", "skipped": "cyan", "failed": "red"}
     for r in result.results:
-        table.add_row(r.video, f"[{style[r.status]}]{r.status}[/]", str(r.frames), str(r.people),
-                      f"{r.seconds:.1f}", r.error)  # fmt: skip
+        table.add_row(
+            r.video,
+            f"[{style[r.status]}]{r.status}[/]",
+            str(r.frames),
+            str(r.people),
+            f"{r.seconds:.1f}",
+            r.error,
+        )
     console.print(table)
     console.print(f"report: {result.report}")
     for path in result.combined.values():

@@ -319,13 +319,27 @@ def distance_table(result) -> Table:
         table.add_column(col, justify="right")
     for name, m in [("all", result.overall), *result.bins.items()]:
         n = m.loc_frames
-        table.add_row("localizer", name, str(n), _fmt(m.dist_err, n),
-                      _fmt(m.dist_rel_err, n), _fmt(m.dist_coverage, n), "")  # fmt: skip
+        table.add_row(
+            "localizer",
+            name,
+            str(n),
+            _fmt(m.dist_err, n),
+            _fmt(m.dist_rel_err, n),
+            _fmt(m.dist_coverage, n),
+            "",
+        )
     for name, p in result.baselines.items():
         n = p.get("frames", 0)
         if n:
-            table.add_row(name, "all", str(n), _fmt(p["dist_err"], n), _fmt(p["dist_rel_err"], n),
-                          "", f"{p['factor']:.3f}")  # fmt: skip
+            table.add_row(
+                name,
+                "all",
+                str(n),
+                _fmt(p["dist_err"], n),
+                _fmt(p["dist_rel_err"], n),
+                "",
+                f"{p['factor']:.3f}",
+            )
     return table
 
 
@@ -408,8 +422,10 @@ def evaluate_command(
     console.print(results_table(result, title))
     console.print(distance_table(result))
     if untrained and result.overall.pred_sequences:
-        err_console.print(f"warning: {untrained}; its prediction numbers are meaningless "
-                          "(train stage T, or pass --predictor kalman)")  # fmt: skip
+        err_console.print(
+            f"warning: {untrained}; its prediction numbers are meaningless "
+            "(train stage T, or pass --predictor kalman)"
+        )
     if json_out is not None:
         from mtvideo.io_utils import atomic_open
 

@@ -15,9 +15,18 @@ from mtvideo.errors import InputError
 from mtvideo.outputs import schema
 
 REQUIRED = (
-    "frame", "time_s", "track_id", "x1", "y1", "x2", "y2",
-    "bev_x_m", "bev_y_m", "loc_sigma_m", "predicted",
-)  # fmt: skip
+    "frame",
+    "time_s",
+    "track_id",
+    "x1",
+    "y1",
+    "x2",
+    "y2",
+    "bev_x_m",
+    "bev_y_m",
+    "loc_sigma_m",
+    "predicted",
+)
 PRED_COLUMNS = tuple(
     f"pred{k}_{axis}_m" for k in range(1, schema.PRED_STEPS + 1) for axis in ("x", "y")
 )

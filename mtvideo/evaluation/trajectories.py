@@ -303,8 +303,14 @@ def evaluate_trajectories(
         order = np.argsort(tool_gt_frames, kind="stable")
         rows = MotRows(tool_gt_frames[order], tracks.ids[order], boxes[order], np.ones(len(order)))
         s = track_metrics(gt.as_mot(), rows, tracks.path)
-        out["tracking"] = {"HOTA": s.hota, "IDF1": s.idf1, "MOTA": s.mota,
-                           "IDSW": s.id_switches, "DetA": s.deta, "AssA": s.assa}  # fmt: skip
+        out["tracking"] = {
+            "HOTA": s.hota,
+            "IDF1": s.idf1,
+            "MOTA": s.mota,
+            "IDSW": s.id_switches,
+            "DetA": s.deta,
+            "AssA": s.assa,
+        }
     return out
 
 

@@ -291,6 +291,10 @@ def convert_released_folder(
     splits = {"train": rest, "val": val}
     if (src / "test").is_dir():
         splits["test"] = from_monotransmotion_json(src / "test")
-    meta = {"generator": "released MonoTransmotion JSON", "source": str(src),
-            "val_fraction": val_fraction, "seed": seed}  # fmt: skip
+    meta = {
+        "generator": "released MonoTransmotion JSON",
+        "source": str(src),
+        "val_fraction": val_fraction,
+        "seed": seed,
+    }
     return write_dataset(dst, splits, meta=meta)

@@ -68,9 +68,15 @@ PEOPLE_COLUMNS: tuple[tuple[str, str], ...] = (
 
 #: per-frame columns the summary reads
 INPUT_COLUMNS = (
-    "frame", "time_s", "track_id", "bev_x_m", "bev_y_m", "distance_m",
-    "closest_pred_m", "closest_pred_s",
-)  # fmt: skip
+    "frame",
+    "time_s",
+    "track_id",
+    "bev_x_m",
+    "bev_y_m",
+    "distance_m",
+    "closest_pred_m",
+    "closest_pred_s",
+)
 
 STEP_S = 0.5
 MAX_GAP_S = 1.0
@@ -130,10 +136,17 @@ def _smoothed(
 def _motion(segments: list[tuple[np.ndarray, np.ndarray]], step_s: float) -> dict[str, float]:
     """Path, speeds, entry and exit from the smoothed position nodes of one track."""
     out = dict.fromkeys(
-        ("path_length_m", "mean_speed_mps", "p95_speed_mps", "entry_x_m", "entry_y_m",
-         "exit_x_m", "exit_y_m"),
+        (
+            "path_length_m",
+            "mean_speed_mps",
+            "p95_speed_mps",
+            "entry_x_m",
+            "entry_y_m",
+            "exit_x_m",
+            "exit_y_m",
+        ),
         math.nan,
-    )  # fmt: skip
+    )
     if not segments:
         return out
     steps_m, steps_s = [], []

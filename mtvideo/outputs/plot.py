@@ -37,12 +37,24 @@ def plot_bev(
         xmax, ymax = max(xmax, allp[:, 0].max() + 1), max(ymax, allp[:, 1].max() + 1)
     fig, ax = plt.subplots(figsize=(7, 7), dpi=120)
     try:
-        ax.fill(extent.fov_polygon[:, 0], extent.fov_polygon[:, 1], color="#e8e4c8",
-                zorder=0, label="field of view")  # fmt: skip
+        ax.fill(
+            extent.fov_polygon[:, 0],
+            extent.fov_polygon[:, 1],
+            color="#e8e4c8",
+            zorder=0,
+            label="field of view",
+        )
         for corner in extent.far_corners:
             ax.plot(*np.c_[extent.camera_xy, corner], color="#b0a870", linewidth=0.8, zorder=1)
-        ax.plot(*extent.camera_xy, marker="^", color="black", markersize=10, zorder=3,
-                linestyle="none", label="camera")  # fmt: skip
+        ax.plot(
+            *extent.camera_xy,
+            marker="^",
+            color="black",
+            markersize=10,
+            zorder=3,
+            linestyle="none",
+            label="camera",
+        )
         for tid, traj in sorted(trajectories.items()):
             ok = np.isfinite(traj).all(axis=1)
             if ok.sum() == 0:

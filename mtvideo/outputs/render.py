@@ -119,8 +119,16 @@ class FrameAnnotator:
         for corner in self._to_panel(e.far_corners).round().astype(int):
             cv2.line(img, cam, tuple(corner), (110, 110, 70), 1, cv2.LINE_AA)
         cv2.circle(img, cam, 4, (255, 255, 255), -1, cv2.LINE_AA)
-        cv2.putText(img, f"grid {step:g} m", (4, self.panel - 6), cv2.FONT_HERSHEY_SIMPLEX,
-                    0.35, (170, 170, 170), 1, cv2.LINE_AA)  # fmt: skip
+        cv2.putText(
+            img,
+            f"grid {step:g} m",
+            (4, self.panel - 6),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            0.35,
+            (170, 170, 170),
+            1,
+            cv2.LINE_AA,
+        )
         cv2.rectangle(img, (0, 0), (self.panel - 1, self.panel - 1), (200, 200, 200), 1)
         return img
 
@@ -188,5 +196,13 @@ class FrameAnnotator:
         y_text = max(th + 2, y1 - 3)
         cv2.rectangle(img, (x1, y_text - th - 2), (x1 + tw + 2, y_text + base - 1), color, -1)
         dark = sum(color) > 380
-        cv2.putText(img, label, (x1 + 1, y_text - 1), cv2.FONT_HERSHEY_SIMPLEX, self._font,
-                    (0, 0, 0) if dark else (255, 255, 255), 1, cv2.LINE_AA)  # fmt: skip
+        cv2.putText(
+            img,
+            label,
+            (x1 + 1, y_text - 1),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            self._font,
+            (0, 0, 0) if dark else (255, 255, 255),
+            1,
+            cv2.LINE_AA,
+        )

@@ -24,9 +24,14 @@ from mtvideo.errors import InputError, ResourceError
 ANNOTATION_DT = 0.4  # s between ETH/UCY annotations
 FRAME_STEP = 10  # frame ids per annotation step
 SCENES: tuple[str, ...] = (
-    "biwi_eth", "biwi_hotel", "students001", "students003",
-    "crowds_zara01", "crowds_zara03", "uni_examples",
-)  # fmt: skip
+    "biwi_eth",
+    "biwi_hotel",
+    "students001",
+    "students003",
+    "crowds_zara01",
+    "crowds_zara03",
+    "uni_examples",
+)
 # The classic benchmark names of the scene files (crowds_zara02 is not in the shared data).
 SCENE_GROUPS: dict[str, tuple[str, ...]] = {
     "eth": ("biwi_eth",),

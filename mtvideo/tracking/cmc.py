@@ -55,9 +55,13 @@ class SparseFlowCMC:
         gray = self._gray(frame_rgb)
         mask = self._mask(gray.shape, boxes)
         points = cv2.goodFeaturesToTrack(
-            gray, maxCorners=self.max_corners, qualityLevel=0.01, minDistance=3,
-            blockSize=3, mask=mask,
-        )  # fmt: skip
+            gray,
+            maxCorners=self.max_corners,
+            qualityLevel=0.01,
+            minDistance=3,
+            blockSize=3,
+            mask=mask,
+        )
         affine = IDENTITY.copy()
         prev_gray, prev_points = self._prev_gray, self._prev_points
         self._prev_gray, self._prev_points = gray, points

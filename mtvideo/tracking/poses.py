@@ -44,8 +44,12 @@ def boxes_from_keypoints(
         x1, y1 = visible.min(axis=0)
         x2, y2 = visible.max(axis=0)
         side = max(x2 - x1, y2 - y1)
-        out[i] = (x1 - PAD_SIDE * side, y1 - PAD_TOP * side, x2 + PAD_SIDE * side,
-                  y2 + PAD_BOTTOM * side)  # fmt: skip
+        out[i] = (
+            x1 - PAD_SIDE * side,
+            y1 - PAD_TOP * side,
+            x2 + PAD_SIDE * side,
+            y2 + PAD_BOTTOM * side,
+        )
     return out
 
 

@@ -144,5 +144,9 @@ def _versions() -> dict[str, str]:
 
     from mtvideo import __version__
 
-    return {"mtvideo": __version__, "numpy": np.__version__, "scipy": scipy.__version__,
-            "opencv": cv2.__version__}  # fmt: skip
+    return {
+        "mtvideo": __version__,
+        "numpy": np.__version__,
+        "scipy": scipy.__version__,
+        "opencv": cv2.__version__,
+    }
