@@ -1,39 +1,194 @@
-"""End-to-end cost of ``mtvideo process`` on the CPU, stage by stage.
+"""End-to-end cost of ``mtvideo process`` on the CPU: stage by stage, against Ultralytics' own pose
+tracking, on a 25 fps clip with and without the analysis rate, and with batches of frames.
 
-    python benchmarks/process.py [--video PATH] [--camera FILE] [--pose yolo] [--rounds 2]
+    OMP_NUM_THREADS=1 python benchmarks/process.py [--video PATH] [--camera FILE] [--rounds 3]
+        [--frames 40] [--frames25 150] [--only stages,ultralytics,fps25,batch]
 
-Runs the pose network alone over the clip (the floor no pipeline can beat), then the whole job,
-``--rounds`` times in turn, and keeps each one's fastest round: the speed of this shared VM drifts
-by 20 % from minute to minute, which a single pair of runs mistakes for pipeline cost. Prints each
-stage's time per frame (decode, render and write run in background threads, so they overlap the
-pose network), end-to-end frames/s and the share of the total that is not the pose network,
-measured two ways: against the pose network run alone, and inside the same run (end to end minus
-the pose stage). Target: under 15 %.
+Four parts, each printing a table:
+
+* **stages**: the pose network alone over the clip (the floor no pipeline can beat), then the whole
+  job in the same process, ``--rounds`` times in turn, keeping each one's fastest round: the speed
+  of this shared VM drifts by 20 % from minute to minute, which a single pair of runs mistakes for
+  pipeline cost. Prints each stage's time per frame (decode, render and write run in background
+  threads, so they overlap the pose network) and the share of the total that is not the pose
+  network, against the pose network alone and inside the same run.
+* **ultralytics**: the clip's first ``--frames`` frames (40) copied to a temporary MP4, then as
+  whole processes (start-up included, on the CPU, with the environment's thread settings):
+  ``mtvideo process --no-video``, ``mtvideo process`` (with the annotated MP4) and Ultralytics'
+  ``YOLO(weights).track(source, tracker="bytetrack.yaml", imgsz=1280)``, which decodes, runs the
+  same network and tracks, but localizes, predicts and renders nothing. The three alternate in
+  each round (in a rotating order); the table keeps the best and the median round of each, and the
+  ratios are of the best rounds, in wall time and in CPU time (target: <= 1.10 without the MP4,
+  <= 1.20 with it). Ultralytics' trackers need the ``lap`` package, which mtvideo does not depend
+  on: ``pip install lap`` (the script says so when it is missing).
+* **fps25**: the clip's frames (``--frames25``, all 150) re-timed to 25 fps (same frames, one
+  every 1/25 s, written with PyAV to a temporary MP4), processed with ``--no-video`` at the
+  default analysis rate and with ``--analysis-fps 0`` (every frame), alternating; prints the
+  speed-up (target: >= 3), or "analysis-fps: not available" when ``process`` lacks the option.
+* **batch**: the YOLO backend's :meth:`batch` on ``--batch-frames`` frames at batch 1, 2 and 4:
+  CPU and wall time per frame, and the largest keypoint difference from batch 1.
+
+Wall times on a shared VM include waiting for a core; CPU times (user + system of the whole
+process) do not, so the tables give both. Run it with ``OMP_NUM_THREADS=1`` on a machine shared
+with others, as for the tables in the README.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
+import os
+import resource
+import statistics
+import subprocess
+import sys
 import tempfile
 import time
-from dataclasses import replace
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from fractions import Fraction
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
+PARTS = ("stages", "ultralytics", "fps25", "batch")
+
+#: Ultralytics' pose tracking as its users run it: one predictor over the video file
+ULTRALYTICS_TRACK = """
+import os, sys
+os.environ.setdefault("YOLO_OFFLINE", "1")
+os.environ.setdefault("YOLO_VERBOSE", "False")
+from ultralytics import YOLO
+frames = 0
+for result in YOLO(sys.argv[1], task="pose").track(
+    source=sys.argv[2], tracker="bytetrack.yaml", imgsz=int(sys.argv[3]), device="cpu",
+    stream=True, verbose=False, save=False,
+):
+    frames += 1
+print(frames)
+"""
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--video", type=Path, default=REPO / "examples" / "campus_walk.mp4")
-    parser.add_argument(
-        "--camera", type=Path, default=REPO / "examples" / "campus_walk.camera.json"
-    )
-    parser.add_argument("--pose", default="yolo")
-    parser.add_argument("--end", type=float, default=None, help="only the first seconds")
-    parser.add_argument("--rounds", type=int, default=2, help="alternating runs of each")
-    args = parser.parse_args()
+def write_clip(src: Path, dst: Path, frames: int | None, fps: float | None = None) -> int:
+    """Copy the first ``frames`` frames of ``src`` to an H.264 MP4 timed at ``fps`` (default: the
+    source's), nearly losslessly (CRF 12), so every contender decodes the same pixels. Returns
+    the number of frames written."""
+    import av
 
-    from rich.console import Console
+    from mtvideo.video import open_video
+
+    written = 0
+    with open_video(src) as reader, av.open(str(dst), mode="w") as out:
+        rate = Fraction(fps or reader.fps).limit_denominator(1001)
+        stream = out.add_stream("libx264", rate=rate)
+        stream.width, stream.height = reader.size
+        stream.pix_fmt = "yuv420p"
+        stream.options = {"crf": "12", "preset": "veryfast"}
+        stream.codec_context.time_base = 1 / rate
+        for frame in reader:
+            if frames is not None and written >= frames:
+                break
+            video_frame = av.VideoFrame.from_ndarray(frame.image, format="rgb24")
+            video_frame.pts = written  # one tick of 1/fps per frame
+            video_frame.time_base = 1 / rate
+            out.mux(stream.encode(video_frame))
+            written += 1
+        out.mux(stream.encode(None))
+    return written
+
+
+@dataclass(frozen=True)
+class Timing:
+    """One whole process: wall seconds, and CPU seconds (user + system, all its threads). On a
+    VM shared with others the CPU time is the steadier of the two: waiting for a core adds wall
+    time, not CPU time."""
+
+    wall: float
+    cpu: float
+
+
+def timed(cmd: list[str]) -> Timing:
+    """Time one whole process; its output is kept only to report a failure."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if proc.returncode != 0:
+        tail = (proc.stderr or proc.stdout).strip().splitlines()[-5:]
+        raise SystemExit(f"benchmark command failed ({proc.returncode}): {' '.join(cmd)}\n"
+                         + "\n".join(tail))  # fmt: skip
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return Timing(wall, cpu)
+
+
+def alternate(commands: dict[str, Callable[[], Timing]], rounds: int) -> dict[str, list[Timing]]:
+    """Run each command once per round, rotating the order, so drift hits all of them alike."""
+    names = list(commands)
+    runs: dict[str, list[Timing]] = {name: [] for name in names}
+    for r in range(rounds):
+        for name in names[r % len(names) :] + names[: r % len(names)]:
+            runs[name].append(commands[name]())
+            last = runs[name][-1]
+            print(f"  round {r + 1}/{rounds} {name}: {last.wall:.1f} s wall, {last.cpu:.1f} s CPU",
+                  file=sys.stderr)  # fmt: skip
+    return runs
+
+
+def timing_table(title: str, runs: dict[str, list[Timing]], frames: int, base: str, label: str):
+    """Best and median wall time, best CPU time, and both as ratios to run ``base`` (``label``
+    in the column headers)."""
+    from rich.table import Table
+
+    table = Table(title=title)
+    cols = ["run", "best wall s", "median wall s", "best CPU s", "wall ms/frame"]
+    cols += [f"wall ÷ {label}", f"CPU ÷ {label}"]
+    for col in cols:
+        table.add_column(col, justify="left" if col == "run" else "right")
+    for name, values in runs.items():
+        wall = min(t.wall for t in values)
+        cpu = min(t.cpu for t in values)
+        row = [name, f"{wall:.2f}", f"{statistics.median(t.wall for t in values):.2f}",
+               f"{cpu:.2f}", f"{1000 * wall / frames:.0f}"]  # fmt: skip
+        if base is not None:
+            row += [
+                f"{wall / best(runs[base], 'wall'):.3f}",
+                f"{cpu / best(runs[base], 'cpu'):.3f}",
+            ]
+        table.add_row(*row)
+    return table
+
+
+def best(values: list[Timing], what: str) -> float:
+    return min(getattr(t, what) for t in values)
+
+
+class Outputs:
+    """A fresh output folder for every run, so no run finds an earlier one's files."""
+
+    def __init__(self, root: Path) -> None:
+        self.root = root
+        self.count = 0
+
+    def __call__(self) -> Path:
+        self.count += 1
+        return self.root / f"run{self.count}"
+
+
+def mtvideo_cmd(args: argparse.Namespace, video: Path, out: Path, *extra: str) -> list[str]:
+    cmd = [sys.executable, "-m", "mtvideo", "process", str(video), "--pose", "yolo"]
+    if args.camera is not None:
+        cmd += ["--camera", str(args.camera)]
+    return [*cmd, "--imgsz", str(args.imgsz), "--device", "cpu", "--output", str(out), *extra]
+
+
+def has_option(option: str) -> bool:
+    proc = subprocess.run([sys.executable, "-m", "mtvideo", "process", "--help"],
+                          capture_output=True, text=True, check=False,
+                          env={**os.environ, "COLUMNS": "200"})  # fmt: skip
+    return option in proc.stdout
+
+
+def stages_part(args: argparse.Namespace, console) -> None:
     from rich.table import Table
 
     from mtvideo.pipeline import Models, ProcessSettings, process_video
@@ -66,10 +221,10 @@ def main() -> None:
     table.add_column("thread")
     threads = {"decode": "reader", "render": "writer", "write": "writer + main"}
     for stage in ("decode", "pose", "track", "model", "render", "write"):
-        table.add_row(stage, f"{1000 * per_frame[stage]:.1f}", threads.get(stage, "main"))
+        if stage in per_frame:
+            table.add_row(stage, f"{1000 * per_frame[stage]:.1f}", threads.get(stage, "main"))
     table.add_row("pose network alone", f"{1000 * pose_only:.1f}", "–")
     table.add_row("end to end (wall)", f"{1000 * e2e:.1f}", "–")
-    console = Console()
     console.print(table)
     share = 1 - pose_only / e2e
     in_run = 1 - per_frame["pose"] / e2e
@@ -79,6 +234,156 @@ def main() -> None:
         f"against the pose network alone, {100 * in_run:.1f} % inside the same run "
         "(target < 15 %)"
     )
+
+
+def ultralytics_part(args: argparse.Namespace, console, tmp: Path) -> None:
+    from mtvideo.pose.weights import resolve_yolo_weights
+
+    if importlib.util.find_spec("lap") is None:
+        console.print(
+            "ultralytics: not run; its trackers need the lap package, which mtvideo does not "
+            f"depend on: {Path(sys.executable).parent / 'pip'} install lap"
+        )
+        return
+    weights = resolve_yolo_weights(None)
+    clip = tmp / f"{args.video.stem}.first{args.frames}.mp4"
+    n = write_clip(args.video, clip, args.frames)
+    out = Outputs(tmp / "ultralytics_part")
+    commands = {
+        "mtvideo process --no-video": lambda: timed(mtvideo_cmd(args, clip, out(), "--no-video")),
+        "mtvideo process + MP4": lambda: timed(mtvideo_cmd(args, clip, out())),
+        "ultralytics track": lambda: timed(
+            [sys.executable, "-c", ULTRALYTICS_TRACK, str(weights), str(clip), str(args.imgsz)]
+        ),
+    }
+    runs = alternate(commands, max(args.rounds, 1))
+    ultra = "ultralytics track"
+    title = f"whole processes on {n} frames of {args.video.name} (imgsz {args.imgsz})"
+    console.print(timing_table(title, runs, n, ultra, "ultralytics"))
+    ratios = {
+        name: (best(runs[name], "wall") / best(runs[ultra], "wall"),
+               best(runs[name], "cpu") / best(runs[ultra], "cpu"))
+        for name in runs
+    }  # fmt: skip
+    no_video, with_mp4 = ratios["mtvideo process --no-video"], ratios["mtvideo process + MP4"]
+    console.print(
+        f"ratio to ultralytics, best of {args.rounds} rounds (wall / CPU): --no-video "
+        f"{no_video[0]:.3f} / {no_video[1]:.3f} (target <= 1.10), with the MP4 "
+        f"{with_mp4[0]:.3f} / {with_mp4[1]:.3f} (target <= 1.20)"
+    )
+
+
+def fps25_part(args: argparse.Namespace, console, tmp: Path) -> None:
+    clip = tmp / f"{args.video.stem}.25fps.mp4"
+    n = write_clip(args.video, clip, args.frames25, 25.0)
+    if not has_option("--analysis-fps"):
+        console.print(f"analysis-fps: not available (mtvideo process has no --analysis-fps; "
+                      f"{n} frames at 25 fps not timed)")  # fmt: skip
+        return
+    out = Outputs(tmp / "fps25_part")
+    commands = {
+        "default rate": lambda: timed(mtvideo_cmd(args, clip, out(), "--no-video")),
+        "--analysis-fps 0": lambda: timed(
+            mtvideo_cmd(args, clip, out(), "--no-video", "--analysis-fps", "0")
+        ),
+    }
+    runs = alternate(commands, max(args.rounds, 1))
+    every = "--analysis-fps 0"
+    title = f"{n} frames of {args.video.name} re-timed to 25 fps, --no-video"
+    console.print(timing_table(title, runs, n, every, "every frame"))
+    wall = best(runs[every], "wall") / best(runs["default rate"], "wall")
+    cpu = best(runs[every], "cpu") / best(runs["default rate"], "cpu")
+    console.print(
+        f"25 fps: the default analysis rate is {wall:.2f}x faster than every frame in wall time, "
+        f"{cpu:.2f}x in CPU time (target >= 3)"
+    )
+
+
+def batch_part(args: argparse.Namespace, console) -> None:
+    import numpy as np
+    from rich.table import Table
+
+    from mtvideo.pose.yolo_backend import YoloPoseEstimator
+    from mtvideo.video import open_video
+
+    estimator = YoloPoseEstimator(device="cpu", imgsz=args.imgsz)
+    with open_video(args.video) as reader:
+        frames = [f.image for _, f in zip(range(args.batch_frames), reader, strict=False)]
+    estimator(frames[0])  # warm-up
+    sizes = (1, 2, 4)
+    cpu: dict[int, list[float]] = {n: [] for n in sizes}
+    wall: dict[int, list[float]] = {n: [] for n in sizes}
+    people: dict[int, list] = {}
+    for _ in range(max(args.rounds, 1)):
+        for size in sizes:
+            c0, w0 = time.thread_time(), time.perf_counter()
+            out = []
+            for i in range(0, len(frames), size):
+                out += estimator.batch(frames[i : i + size])
+            cpu[size].append((time.thread_time() - c0) / len(frames))
+            wall[size].append((time.perf_counter() - w0) / len(frames))
+            people[size] = out
+
+    def largest_difference(size: int) -> float:
+        diffs = [0.0]
+        for a, b in zip(people[1], people[size], strict=True):
+            if len(a) != len(b):
+                return float("inf")
+            diffs += [float(np.abs(p.keypoints[:, :2] - q.keypoints[:, :2]).max())
+                      for p, q in zip(a, b, strict=True)]  # fmt: skip
+        return max(diffs)
+
+    title = (
+        f"YOLO pose batches on {len(frames)} frames of {args.video.name} (CPU, imgsz {args.imgsz})"
+    )
+    table = Table(title=title)
+    for col in (
+        "batch",
+        "CPU ms/frame (best)",
+        "wall ms/frame (best)",
+        "vs batch 1",
+        "max |Δ kp| px",
+    ):
+        table.add_column(col, justify="right")
+    for size in sizes:
+        ratio = min(cpu[size]) / min(cpu[1])
+        table.add_row(str(size), f"{1000 * min(cpu[size]):.0f}", f"{1000 * min(wall[size]):.0f}",
+                      f"{ratio:.3f}", f"{largest_difference(size):.1e}")  # fmt: skip
+    console.print(table)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--video", type=Path, default=REPO / "examples" / "campus_walk.mp4")
+    parser.add_argument(
+        "--camera", type=Path, default=REPO / "examples" / "campus_walk.camera.json"
+    )
+    parser.add_argument("--pose", default="yolo")
+    parser.add_argument("--end", type=float, default=None, help="stages: only the first seconds")
+    parser.add_argument("--rounds", type=int, default=2, help="alternating runs of each")
+    parser.add_argument("--frames", type=int, default=40, help="ultralytics: frames compared")
+    parser.add_argument("--frames25", type=int, default=150, help="fps25: frames re-timed")
+    parser.add_argument("--imgsz", type=int, default=1280, help="YOLO inference size")
+    parser.add_argument("--batch-frames", type=int, default=16, help="batch: frames timed")
+    parser.add_argument("--only", default=",".join(PARTS), help=f"parts: {','.join(PARTS)}")
+    args = parser.parse_args()
+    parts = [p.strip() for p in args.only.split(",") if p.strip()]
+    unknown = sorted(set(parts) - set(PARTS))
+    if unknown:
+        parser.error(f"--only: unknown part(s) {', '.join(unknown)}; choose from {PARTS}")
+
+    from rich.console import Console
+
+    console = Console(width=max(Console().width, 120))
+    with tempfile.TemporaryDirectory(prefix="mtvideo-bench-") as tmp:
+        if "stages" in parts:
+            stages_part(args, console)
+        if "ultralytics" in parts:
+            ultralytics_part(args, console, Path(tmp))
+        if "fps25" in parts:
+            fps25_part(args, console, Path(tmp))
+        if "batch" in parts:
+            batch_part(args, console)
 
 
 if __name__ == "__main__":

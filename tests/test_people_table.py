@@ -292,9 +292,10 @@ def _box_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def test_walkers_path_and_speed_match_the_ground_truth(clip_rows, shared_data):
-    """Each track matched to a ground-truth person by box overlap; over the frames they share,
-    the smoothed path and mean speed of people who walk (true speed >= 0.8 m/s) are within 15 %
-    of the truth's, while the frame-to-frame sum of the same rows overshoots by more."""
+    """Each track matched to a ground-truth person by box overlap; over the frames they share
+    (at least 2 s), the smoothed path and mean speed of people who walk (true speed >= 0.8 m/s)
+    are within 15 % of the truth's, while the frame-to-frame sum of the same rows misses by more.
+    """
     names = ["frame", "id", "left", "top", "w", "h", "conf", "x", "y", "z"]
     gt = pd.read_csv(shared_data / "clips" / "campus_walk.gt.txt", header=None, names=names)
     gt["frame"] -= 1  # the ground truth counts frames from 1
@@ -309,7 +310,7 @@ def test_walkers_path_and_speed_match_the_ground_truth(clip_rows, shared_data):
     checked = 0
     for tid, gid, n in pairs.itertuples(index=False):
         frames = both.loc[(both["track_id"] == tid) & (both["id"] == gid), "frame"]
-        if n < 21:  # at least 3 s together
+        if n < 14:  # at least 2 s together
             continue
         ours = clip_rows[(clip_rows["track_id"] == tid) & clip_rows["frame"].isin(frames)]
         true = gt[(gt["id"] == gid) & gt["frame"].isin(frames)]

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import os
+import platform
 import subprocess
 import sys
 import textwrap
 
 import numpy as np
 import pytest
+import torch
 
 from mtvideo.errors import InputError, ResourceError
 from mtvideo.pose.types import Person
@@ -112,6 +114,21 @@ def test_batch_matches_single_calls(yolo, frame100, people100):
     for person in batched[1]:  # the half-size frame: coordinates in its own pixels
         assert person.bbox[2] <= small.shape[1] and person.bbox[3] <= small.shape[0]
     assert yolo.batch([]) == []
+
+
+def test_cpu_network_runs_channels_last(yolo, people100):
+    """On x86 CPUs Ultralytics stores the fused network channels-last, which the oneDNN
+    convolutions run 16-18 % faster than NCHW on the development VM (docs/pose.md); mtvideo's
+    speed parity with Ultralytics' own tracking rests on it, so a release that drops it fails here.
+    """
+    network = yolo._model.predictor.model.model  # set up by the first call (people100)
+    weights = [p for p in network.parameters() if p.ndim == 4]
+    assert weights, "no convolution weights found"
+    expected = platform.machine() in {"x86_64", "AMD64"} and torch.backends.mkldnn.is_available()
+    # 1×1 and depthwise kernels are contiguous in both layouts; the others tell them apart
+    telling = [w for w in weights if w.shape[1] > 1 and w.shape[-1] > 1]
+    layouts = {w.is_contiguous(memory_format=torch.channels_last) for w in telling}
+    assert layouts == {expected}
 
 
 def test_describe_names_backend_version_weights(yolo):
