@@ -198,11 +198,9 @@ def test_residual_predictor_starts_at_constant_velocity_and_learns():
     assert not torch.allclose(Predictor(SMALL_PRED).eval()(obs), ConstantVelocity()(obs))
 
 
-@pytest.mark.parametrize("lean", [True, False])
-def test_inference_runs_in_eval_mode_and_restores_the_callers_modes(lean):
+def test_inference_runs_in_eval_mode_and_restores_the_callers_modes():
     torch.manual_seed(0)
     mt = build_model(localizer_config=SMALL_LOC, predictor_config=SMALL_PRED)
-    mt.lean = lean
     data = make_toy_dataset(4, seed=3)
     kps, K = data.keypoints[:, :4], data.K
     mt.eval()
@@ -218,3 +216,16 @@ def test_inference_runs_in_eval_mode_and_restores_the_callers_modes(lean):
             mt.predict(np.cumsum(np.ones((4, 4, 2), np.float32), axis=1)), ref_pred
         )
     assert {name: m.training for name, m in mt.named_modules()} == before
+
+
+def test_the_docs_state_the_shipped_architectures_parameter_counts():
+    """docs/model.md names each part's exact parameter count (it once said 1.3 M for 2.0 M)."""
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "model.md").read_text(encoding="utf-8")
+    mt = build_model()
+    for part, module in (("localizer", mt.localizer), ("predictor", mt.predictor)):
+        stated = re.search(rf"\(`{part}\.py`, ([\d,]+) parameters\)", text)
+        assert stated, f"docs/model.md states no parameter count for {part}.py"
+        assert int(stated.group(1).replace(",", "")) == sum(p.numel() for p in module.parameters())

@@ -54,7 +54,8 @@ class DeepOCSort:
     """Online multi-person tracker. Call :meth:`update` once per frame, in order.
 
     Args:
-        config: settings (defaults are the official ones, appearance and CMC off).
+        config: settings (default :class:`TrackerConfig`: Deep OC-SORT's official ones, with
+            appearance and CMC on; both act only on the frames given to :meth:`update`).
         fps: frame rate, used to express ``max_age_s`` in frames.
         appearance_model: overrides the model built from ``config`` (anything with
             ``__call__(frame_rgb, boxes, keypoints) -> (N, D)`` unit vectors).
