@@ -10,13 +10,30 @@
 With ``appearance``, ``cmc`` and ``adaptive_weighting`` off it behaves as the official OC-SORT.
 """
 
-from mtvideo.tracking.appearance import ColourDescriptor, TorchScriptReID
-from mtvideo.tracking.config import TrackerConfig
-from mtvideo.tracking.poses import boxes_from_keypoints, detections_from_people
-from mtvideo.tracking.run import track_detections, track_file
-from mtvideo.tracking.tracker import DeepOCSort
-from mtvideo.tracking.types import Tracks
+from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from mtvideo.tracking.appearance import ColourDescriptor, TorchScriptReID
+    from mtvideo.tracking.config import TrackerConfig
+    from mtvideo.tracking.poses import boxes_from_keypoints, detections_from_people
+    from mtvideo.tracking.run import track_detections, track_file
+    from mtvideo.tracking.tracker import DeepOCSort
+    from mtvideo.tracking.types import Tracks
+
+#: imported on first use: the CLI reads TrackerConfig without loading OpenCV or PyAV
+_WHERE = {
+    "ColourDescriptor": "appearance",
+    "TorchScriptReID": "appearance",
+    "TrackerConfig": "config",
+    "boxes_from_keypoints": "poses",
+    "detections_from_people": "poses",
+    "track_detections": "run",
+    "track_file": "run",
+    "DeepOCSort": "tracker",
+    "Tracks": "types",
+}
 __all__ = [
     "ColourDescriptor",
     "DeepOCSort",
@@ -28,3 +45,11 @@ __all__ = [
     "track_detections",
     "track_file",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _WHERE:
+        raise AttributeError(f"module 'mtvideo.tracking' has no attribute {name!r}")
+    import importlib
+
+    return getattr(importlib.import_module(f"mtvideo.tracking.{_WHERE[name]}"), name)
