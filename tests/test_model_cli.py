@@ -97,3 +97,30 @@ def test_evaluate_kitti_train_json_as_single_frames(trained, shared_data, tmp_pa
     m = json.loads(out.read_text())
     assert m["overall"]["loc_frames"] == 331 and m["overall"]["pred_sequences"] == 0
     assert sum(b["loc_frames"] for b in m["bins"].values()) == 331
+
+
+def test_each_stage_trains_with_its_defaults_and_the_given_options(trained):
+    """The options, declared once (cli/train_options.py), reach TrainSettings per stage."""
+    from dataclasses import replace
+
+    from mtvideo.model.train import STAGE_DEFAULTS
+
+    _, info = load_checkpoint(trained / "lt.pt")
+    given = {"localizer": {"epochs": 1, "batch_size": 16}, "predictor": {"epochs": 1}}
+    given["joint"] = given["predictor"]
+    for record in info["history"]:
+        stage = record["stage"]
+        want = replace(STAGE_DEFAULTS[stage], **given[stage]).to_dict()
+        assert record["settings"] == want, stage
+
+
+def test_predictor_target_option_is_the_settings_string(dataset, trained, tmp_path):
+    out = tmp_path / "t.pt"
+    common = ["--data", str(dataset), "--out", str(out), "--init", str(trained / "l.pt")]
+    options = ["--epochs", "1", "--threads", "1", "--target", "truth", "--clean-fraction", "0.25"]
+    args = ["train", "predictor", *common, *options, "--lr", "0.0003"]
+    res = runner.invoke(app, args)
+    assert res.exit_code == 0, res.output
+    settings = load_checkpoint(out)[1]["history"][-1]["settings"]
+    assert settings["target"] == "truth" and type(settings["target"]) is str
+    assert settings["clean_fraction"] == 0.25 and settings["lr"] == 0.0003

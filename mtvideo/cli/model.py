@@ -8,7 +8,6 @@ from __future__ import annotations
 import json
 import math
 import sys
-from dataclasses import replace
 from enum import StrEnum
 from pathlib import Path
 from typing import Annotated
@@ -17,7 +16,9 @@ import typer
 from rich.table import Table
 
 from mtvideo.cli.console import console, err_console, progress_bar
+from mtvideo.cli.train_options import train_options
 from mtvideo.errors import InputError, ResourceError
+from mtvideo.model.train import TrainSettings
 
 train_app = typer.Typer(
     help="Train MonoTransmotion: localizer (L), then predictor (T), then joint (LT).",
@@ -39,17 +40,6 @@ class PredictorKind(StrEnum):
 class KeypointBackend(StrEnum):
     openpifpaf = "openpifpaf"
     yolo = "yolo"
-
-
-class Target(StrEnum):
-    estimated = "estimated"
-    truth = "truth"
-
-
-def _defaults(stage: str):
-    from mtvideo.model.train import STAGE_DEFAULTS
-
-    return STAGE_DEFAULTS[stage]
 
 
 def _setup(device: str, threads: int) -> None:
@@ -154,11 +144,10 @@ InitOpt = Annotated[Path | None, typer.Option("--init", help="Start from this ch
 OverOpt = Annotated[bool, typer.Option("--overwrite", help="Replace an existing --out.")]
 DevOpt = Annotated[str, typer.Option("--device", help="torch device.")]
 ThrOpt = Annotated[int, typer.Option("--threads", help="torch CPU threads (0: torch's default).")]
-_L, _T, _LT = _defaults("localizer"), _defaults("predictor"), _defaults("joint")
-_T_TARGET = Target(_T.target)
 
 
 @train_app.command("localizer")
+@train_options("localizer")
 def train_localizer(
     data: DataOpt,
     out: OutOpt,
@@ -166,111 +155,49 @@ def train_localizer(
     localizer: Annotated[
         LocalizerKind, typer.Option(help="Architecture.")
     ] = LocalizerKind.transformer,
-    epochs: Annotated[int, typer.Option(min=1)] = _L.epochs,
-    batch_size: Annotated[int, typer.Option(min=1)] = _L.batch_size,
-    lr: Annotated[float, typer.Option(help="Adam learning rate.")] = _L.lr,
-    lambda_dir: Annotated[float, typer.Option(help="Weight of L_dir.")] = _L.lambda_dir,
-    min_displacement: Annotated[
-        float, typer.Option(help="L_dir ignores true steps shorter than this (m).")
-    ] = _L.min_displacement,
-    max_grad_norm: Annotated[float, typer.Option()] = _L.max_grad_norm,
-    seed: Annotated[int, typer.Option()] = _L.seed,
+    settings: TrainSettings | None = None,  # the stage's options (train_options)
     overwrite: OverOpt = False,
     device: DevOpt = "cpu",
     threads: ThrOpt = 0,
 ) -> None:
     """Stage L: train the localizer (Laplace + L1 + lambda_dir * L_dir)."""
-    s = replace(
-        _L,
-        epochs=epochs,
-        batch_size=batch_size,
-        lr=lr,
-        lambda_dir=lambda_dir,
-        min_displacement=min_displacement,
-        max_grad_norm=max_grad_norm,
-        seed=seed,
+    _run_training(
+        "localizer", data, out, init, overwrite, device, threads, settings, localizer.value
     )
-    _run_training("localizer", data, out, init, overwrite, device, threads, s, localizer.value)
 
 
 @train_app.command("predictor")
+@train_options("predictor")
 def train_predictor(
     data: DataOpt,
     out: OutOpt,
     init: Annotated[Path, typer.Option("--init", help="Checkpoint with the trained localizer.")],
-    epochs: Annotated[int, typer.Option(min=1)] = _T.epochs,
-    batch_size: Annotated[int, typer.Option(min=1)] = _T.batch_size,
-    lr: Annotated[float, typer.Option(help="Adam learning rate.")] = _T.lr,
-    target: Annotated[Target, typer.Option(help="Future the predictor learns.")] = _T_TARGET,
-    clean_fraction: Annotated[
-        float,
-        typer.Option(
-            min=0.0, max=1.0, help="Share of each batch fed the true observed track instead."
-        ),
-    ] = 0.0,
-    max_grad_norm: Annotated[float, typer.Option()] = _T.max_grad_norm,
-    seed: Annotated[int, typer.Option()] = _T.seed,
+    settings: TrainSettings | None = None,  # the stage's options (train_options)
     overwrite: OverOpt = False,
     device: DevOpt = "cpu",
     threads: ThrOpt = 0,
 ) -> None:
     """Stage T: train the predictor on the frozen localizer's estimated trajectories."""
-    s = replace(
-        _T,
-        epochs=epochs,
-        batch_size=batch_size,
-        lr=lr,
-        target=target.value,
-        clean_fraction=clean_fraction,
-        max_grad_norm=max_grad_norm,
-        seed=seed,
-    )
-    _run_training("predictor", data, out, init, overwrite, device, threads, s)
+    _run_training("predictor", data, out, init, overwrite, device, threads, settings)
 
 
 @train_app.command("joint")
+@train_options("joint")
 def train_joint(
     data: DataOpt,
     out: OutOpt,
     init: Annotated[Path, typer.Option("--init", help="Checkpoint after stages L and T.")],
-    epochs: Annotated[int, typer.Option(min=1)] = _LT.epochs,
-    batch_size: Annotated[int, typer.Option(min=1)] = _LT.batch_size,
-    lr: Annotated[float, typer.Option(help="Predictor learning rate.")] = _LT.lr,
-    lr_localizer: Annotated[
-        float, typer.Option(help="Localizer learning rate.")
-    ] = _LT.lr_localizer,
-    w_loc: Annotated[float, typer.Option(help="Weight of the localization loss.")] = _LT.w_loc,
-    w_traj: Annotated[float, typer.Option(help="Weight of the prediction loss.")] = _LT.w_traj,
-    lambda_dir: Annotated[float, typer.Option(help="Weight of L_dir.")] = _LT.lambda_dir,
-    clean_fraction: Annotated[
-        float,
-        typer.Option(
-            min=0.0, max=1.0, help="Share of each batch fed the true observed track instead."
-        ),
-    ] = 0.0,
-    max_grad_norm: Annotated[float, typer.Option()] = _LT.max_grad_norm,
-    seed: Annotated[int, typer.Option()] = _LT.seed,
+    settings: TrainSettings | None = None,  # the stage's options (train_options)
     overwrite: OverOpt = False,
     device: DevOpt = "cpu",
     threads: ThrOpt = 0,
 ) -> None:
     """Stage LT: fine-tune both end to end (gradients reach the localizer)."""
-    if w_loc <= 0:
-        raise InputError(f"--w-loc must be > 0 (got {w_loc}): the localizer must stay supervised")
-    s = replace(
-        _LT,
-        epochs=epochs,
-        batch_size=batch_size,
-        lr=lr,
-        lr_localizer=lr_localizer,
-        w_loc=w_loc,
-        w_traj=w_traj,
-        lambda_dir=lambda_dir,
-        clean_fraction=clean_fraction,
-        max_grad_norm=max_grad_norm,
-        seed=seed,
-    )
-    _run_training("joint", data, out, init, overwrite, device, threads, s)
+    if settings.w_loc <= 0:
+        raise InputError(
+            f"--w-loc must be > 0 (got {settings.w_loc}): the localizer must stay supervised"
+        )
+    _run_training("joint", data, out, init, overwrite, device, threads, settings)
 
 
 def _fmt(v: float, n: int) -> str:

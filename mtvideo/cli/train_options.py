@@ -1,0 +1,122 @@
+"""The ``train`` commands' hyperparameter options, declared once for the three stages.
+
+Each stage exposes some fields of :class:`~mtvideo.model.train.TrainSettings`; the option's type
+comes from that field, its default from the stage's :data:`~mtvideo.model.train.STAGE_DEFAULTS`,
+its help and bounds from :data:`OPTIONS`. A command decorated with :func:`train_options` takes
+``settings: TrainSettings`` and gets the stage's defaults with the given options applied.
+"""
+
+from __future__ import annotations
+
+import functools
+import inspect
+from collections.abc import Callable
+from dataclasses import replace
+from enum import Enum, StrEnum
+from typing import Annotated, Any, get_type_hints
+
+import typer
+
+
+class Target(StrEnum):
+    estimated = "estimated"
+    truth = "truth"
+
+
+#: help and bounds of each field's option ("type" where the option is not the field's own type)
+OPTIONS: dict[str, dict[str, Any]] = {
+    "epochs": {"min": 1},
+    "batch_size": {"min": 1},
+    "lr": {"help": "Adam learning rate."},
+    "lr_localizer": {"help": "Localizer learning rate."},
+    "w_loc": {"help": "Weight of the localization loss."},
+    "w_traj": {"help": "Weight of the prediction loss."},
+    "lambda_dir": {"help": "Weight of L_dir."},
+    "min_displacement": {"help": "L_dir ignores true steps shorter than this (m)."},
+    "target": {"type": Target, "help": "Future the predictor learns."},
+    "clean_fraction": {
+        "min": 0.0,
+        "max": 1.0,
+        "help": "Share of each batch fed the true observed track instead.",
+    },
+    "max_grad_norm": {},
+    "seed": {},
+}
+#: the fields each stage exposes, in --help order
+STAGE_FIELDS: dict[str, tuple[str, ...]] = {
+    "localizer": (
+        "epochs",
+        "batch_size",
+        "lr",
+        "lambda_dir",
+        "min_displacement",
+        "max_grad_norm",
+        "seed",
+    ),
+    "predictor": (
+        "epochs",
+        "batch_size",
+        "lr",
+        "target",
+        "clean_fraction",
+        "max_grad_norm",
+        "seed",
+    ),
+    "joint": (
+        "epochs",
+        "batch_size",
+        "lr",
+        "lr_localizer",
+        "w_loc",
+        "w_traj",
+        "lambda_dir",
+        "clean_fraction",
+        "max_grad_norm",
+        "seed",
+    ),
+}
+#: a stage whose option means something else there
+HELP_OVERRIDES = {("joint", "lr"): "Predictor learning rate."}
+
+
+def _option(stage: str, name: str, field_type: type, default: Any) -> inspect.Parameter:
+    spec = dict(OPTIONS[name])
+    kind = spec.pop("type", field_type)
+    if (stage, name) in HELP_OVERRIDES:
+        spec["help"] = HELP_OVERRIDES[(stage, name)]
+    if issubclass(kind, Enum):
+        default = kind(default)
+    return inspect.Parameter(
+        name,
+        inspect.Parameter.POSITIONAL_OR_KEYWORD,
+        annotation=Annotated[kind, typer.Option(**spec)],
+        default=default,
+    )
+
+
+def train_options(stage: str) -> Callable[[Callable], Callable]:
+    """Replace a command's ``settings`` parameter by the stage's options (see module doc)."""
+    from mtvideo.model.train import STAGE_DEFAULTS, TrainSettings
+
+    defaults = STAGE_DEFAULTS[stage]
+    types = get_type_hints(TrainSettings)
+    names = STAGE_FIELDS[stage]
+    options = [_option(stage, n, types[n], getattr(defaults, n)) for n in names]
+
+    def decorate(command: Callable) -> Callable:
+        signature = inspect.signature(command, eval_str=True)
+        params = []
+        for param in signature.parameters.values():
+            params.extend(options if param.name == "settings" else [param])
+
+        @functools.wraps(command)
+        def run(**kwargs: Any) -> Any:
+            values = {n: kwargs.pop(n) for n in names}
+            values = {n: v.value if isinstance(v, Enum) else v for n, v in values.items()}
+            return command(settings=replace(defaults, **values), **kwargs)
+
+        run.__signature__ = signature.replace(parameters=params)  # type: ignore[attr-defined]
+        run.__annotations__ = {p.name: p.annotation for p in params}
+        return run
+
+    return decorate
