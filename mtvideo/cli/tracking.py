@@ -17,7 +17,8 @@ from rich.table import Table
 from mtvideo.cli.console import console
 from mtvideo.tracking.config import TrackerConfig
 
-_D = TrackerConfig()
+#: the options' defaults: TrackerConfig's, so the command and the Python API agree
+_DEFAULT = TrackerConfig()
 log = logging.getLogger(__name__)
 
 
@@ -34,40 +35,48 @@ def track(
     ] = None,
     appearance: Annotated[
         bool, typer.Option(help="Appearance cost (needs --video).")
-    ] = _D.appearance,
-    cmc: Annotated[bool, typer.Option(help="Camera-motion compensation (needs --video).")] = _D.cmc,
+    ] = _DEFAULT.appearance,
+    cmc: Annotated[
+        bool, typer.Option(help="Camera-motion compensation (needs --video).")
+    ] = _DEFAULT.cmc,
     adaptive_weighting: Annotated[
         bool, typer.Option(help="Adaptive weighting of the appearance cost.")
-    ] = _D.adaptive_weighting,
+    ] = _DEFAULT.adaptive_weighting,
     det_thresh: Annotated[float, typer.Option(help="Track detections above this score.")] = (
-        _D.det_thresh
+        _DEFAULT.det_thresh
     ),
-    max_age: Annotated[int, typer.Option(help="Frames a lost track is kept.")] = _D.max_age,
+    max_age: Annotated[int, typer.Option(help="Frames a lost track is kept.")] = _DEFAULT.max_age,
     max_age_s: Annotated[
         float | None, typer.Option(help="Seconds a lost track is kept (overrides --max-age).")
-    ] = _D.max_age_s,
+    ] = _DEFAULT.max_age_s,
     min_hits: Annotated[int, typer.Option(help="Matches before a track is output.")] = (
-        _D.min_hits
+        _DEFAULT.min_hits
     ),
     iou_threshold: Annotated[float, typer.Option(help="Minimum IoU of a match.")] = (
-        _D.iou_threshold
+        _DEFAULT.iou_threshold
     ),
-    delta_t: Annotated[int, typer.Option(help="Frames spanned by OCM's direction.")] = _D.delta_t,
-    inertia: Annotated[float, typer.Option(help="Weight of OCM's direction term.")] = _D.inertia,
-    oru: Annotated[bool, typer.Option(help="Re-update a found track (off: ablation).")] = _D.oru,
-    ocr: Annotated[bool, typer.Option(help="Recovery round (off: ablation).")] = _D.ocr,
+    delta_t: Annotated[
+        int, typer.Option(help="Frames spanned by OCM's direction.")
+    ] = _DEFAULT.delta_t,
+    inertia: Annotated[
+        float, typer.Option(help="Weight of OCM's direction term.")
+    ] = _DEFAULT.inertia,
+    oru: Annotated[
+        bool, typer.Option(help="Re-update a found track (off: ablation).")
+    ] = _DEFAULT.oru,
+    ocr: Annotated[bool, typer.Option(help="Recovery round (off: ablation).")] = _DEFAULT.ocr,
     w_association_emb: Annotated[float, typer.Option(help="Weight of the appearance cost.")] = (
-        _D.w_association_emb
+        _DEFAULT.w_association_emb
     ),
     alpha_fixed_emb: Annotated[
         float, typer.Option(help="Appearance EMA factor for a fully trusted detection.")
-    ] = _D.alpha_fixed_emb,
+    ] = _DEFAULT.alpha_fixed_emb,
     aw_param: Annotated[float, typer.Option(help="Cap of adaptive weighting's difference.")] = (
-        _D.aw_param
+        _DEFAULT.aw_param
     ),
     reid_model: Annotated[
         str | None, typer.Option(help="TorchScript ReID model instead of the colour descriptor.")
-    ] = _D.reid_model,
+    ] = _DEFAULT.reid_model,
     overwrite: Annotated[bool, typer.Option(help="Replace an existing output file.")] = False,
 ) -> None:
     """Track MOTChallenge detections with Deep OC-SORT and write MOTChallenge tracks."""
