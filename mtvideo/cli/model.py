@@ -1,7 +1,7 @@
 """Commands of the model stage: ``mtvideo train {localizer,predictor,joint}`` and
 ``mtvideo evaluate``. Thin wrappers over :func:`mtvideo.model.train.train` and
 :func:`mtvideo.model.evaluate.evaluate`; option defaults come from
-:data:`mtvideo.model.train.STAGE_DEFAULTS`."""
+:data:`mtvideo.model.settings.STAGE_DEFAULTS`."""
 
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ from rich.table import Table
 from mtvideo.cli.console import console, err_console, progress_bar
 from mtvideo.cli.train_options import train_options
 from mtvideo.errors import InputError, ResourceError
-from mtvideo.model.train import TrainSettings
+from mtvideo.model.settings import TrainSettings
 
 train_app = typer.Typer(
     help="Train MonoTransmotion: localizer (L), then predictor (T), then joint (LT).",

@@ -1,7 +1,7 @@
 """The ``train`` commands' hyperparameter options, declared once for the three stages.
 
-Each stage exposes some fields of :class:`~mtvideo.model.train.TrainSettings`; the option's type
-comes from that field, its default from the stage's :data:`~mtvideo.model.train.STAGE_DEFAULTS`,
+Each stage exposes some fields of :class:`~mtvideo.model.settings.TrainSettings`; the option's type
+comes from that field, its default from the stage's :data:`~mtvideo.model.settings.STAGE_DEFAULTS`,
 its help and bounds from :data:`OPTIONS`. A command decorated with :func:`train_options` takes
 ``settings: TrainSettings`` and gets the stage's defaults with the given options applied.
 """
@@ -96,7 +96,7 @@ def _option(stage: str, name: str, field_type: type, default: Any) -> inspect.Pa
 
 def train_options(stage: str) -> Callable[[Callable], Callable]:
     """Replace a command's ``settings`` parameter by the stage's options (see module doc)."""
-    from mtvideo.model.train import STAGE_DEFAULTS, TrainSettings
+    from mtvideo.model.settings import STAGE_DEFAULTS, TrainSettings
 
     defaults = STAGE_DEFAULTS[stage]
     types = get_type_hints(TrainSettings)

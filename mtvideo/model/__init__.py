@@ -11,12 +11,40 @@ Training and evaluation: :func:`mtvideo.model.train.train`, :func:`mtvideo.model
 and the ``mtvideo train`` / ``mtvideo evaluate`` commands. Data format: :mod:`mtvideo.model.data`.
 """
 
-from mtvideo.model.checkpoint import import_official, load_checkpoint, load_model, save_checkpoint
-from mtvideo.model.data import TrajectoryData, read_dataset, write_dataset, write_shard
-from mtvideo.model.localizer import Localizer, LocalizerConfig
-from mtvideo.model.mt import Localization, MonoTransmotion, build_model
-from mtvideo.model.predictor import Predictor, PredictorConfig
+from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from mtvideo.model.checkpoint import (
+        import_official,
+        load_checkpoint,
+        load_model,
+        save_checkpoint,
+    )
+    from mtvideo.model.data import TrajectoryData, read_dataset, write_dataset, write_shard
+    from mtvideo.model.localizer import Localizer, LocalizerConfig
+    from mtvideo.model.mt import Localization, MonoTransmotion, build_model
+    from mtvideo.model.predictor import Predictor, PredictorConfig
+
+#: imported on first use: the CLI builds the train options (mtvideo.model.settings) without torch
+_WHERE = {
+    "import_official": "checkpoint",
+    "load_checkpoint": "checkpoint",
+    "load_model": "checkpoint",
+    "save_checkpoint": "checkpoint",
+    "TrajectoryData": "data",
+    "read_dataset": "data",
+    "write_dataset": "data",
+    "write_shard": "data",
+    "Localizer": "localizer",
+    "LocalizerConfig": "localizer",
+    "Localization": "mt",
+    "MonoTransmotion": "mt",
+    "build_model": "mt",
+    "Predictor": "predictor",
+    "PredictorConfig": "predictor",
+}
 __all__ = [
     "Localization",
     "Localizer",
@@ -34,3 +62,11 @@ __all__ = [
     "write_dataset",
     "write_shard",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _WHERE:
+        raise AttributeError(f"module 'mtvideo.model' has no attribute {name!r}")
+    import importlib
+
+    return getattr(importlib.import_module(f"mtvideo.model.{_WHERE[name]}"), name)

@@ -13,7 +13,7 @@ import logging
 import math
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -25,51 +25,9 @@ from mtvideo.model.checkpoint import save_checkpoint
 from mtvideo.model.data import TrajectoryData
 from mtvideo.model.evaluate import localization_errors, localize_prepared, prediction_errors
 from mtvideo.model.losses import localization_loss, trajectory_loss
+from mtvideo.model.settings import STAGE_DEFAULTS, STAGES, TrainSettings
 
 log = logging.getLogger(__name__)
-
-STAGES = ("localizer", "predictor", "joint")
-
-
-@dataclass(frozen=True)
-class TrainSettings:
-    """Hyperparameters of one stage (defaults: :data:`STAGE_DEFAULTS`).
-
-    ``lr`` is the learning rate of the module the stage trains (the predictor in ``joint``);
-    ``lr_localizer`` that of the localizer in ``joint``. ``target`` is what the predictor learns
-    to reach: ``estimated`` (the localizer's own estimate of the future steps, the paper's choice
-    for T) or ``truth`` (the true future, always used in ``joint``, where an estimated target
-    would let the localizer make the future easy instead of right).
-
-    ``clean_fraction`` (stages T and LT): the share of each batch whose predictor input is the
-    true observed track instead of the localizer's estimate, with the true future as target
-    (only sequences whose 4 observed steps all have a true position qualify). A predictor that
-    only ever saw estimates learns to distrust the motion it is shown and falls behind on clean
-    tracks; mixing clean tracks in lets it tell the two apart from the input.
-    """
-
-    epochs: int = 200
-    batch_size: int = 512
-    lr: float = 2e-3
-    lr_localizer: float = 1e-5
-    lambda_dir: float = 0.05
-    min_displacement: float = 0.1
-    w_loc: float = 1.0
-    w_traj: float = 1.0
-    max_grad_norm: float = 1.0
-    target: str = "estimated"
-    clean_fraction: float = 0.0
-    seed: int = 0
-
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-
-STAGE_DEFAULTS = {
-    "localizer": TrainSettings(),
-    "predictor": TrainSettings(epochs=50, batch_size=32, lr=1e-4),
-    "joint": TrainSettings(epochs=50, batch_size=32, lr=8e-5, lr_localizer=1e-5, target="truth"),
-}
 
 
 @dataclass
