@@ -98,6 +98,38 @@ def test_straight_walk_with_jitter_is_not_inflated():
     assert frame_to_frame_path(rows) > WALK_PATH + 1.5
 
 
+def test_rows_the_localizer_doubts_barely_count():
+    # The straight walk, but in bins 9 and 10 (k = 32..34 and 35..38) two rows each are placed
+    # 3 m off with loc_sigma_m = 5 m, the others have 0.2 m: weighted 1/25 against 1/0.04, the
+    # four count 0.16 % of a good row each, and the path stays 11.486 m within 2 cm. With equal
+    # weights the two bins move by (2, 2) and (1.5, 1.5) m, neighbours the median of 3 cannot
+    # both remove: the path grows by about 2 m.
+    t = WALK_FRAMES / FPS
+    x, y = 1.2 * t, np.full(len(t), 2.0)
+    bad = [32, 33, 35, 36]
+    x[bad] += 3.0
+    y[bad] += 3.0
+    rows = track(3, WALK_FRAMES, x, y)
+    rows["loc_sigma_m"] = np.where(np.isin(WALK_FRAMES, bad), 5.0, 0.2)
+    p = one(people_table(rows), 3)
+    assert p.path_length_m == pytest.approx(WALK_PATH, abs=0.02)
+    assert p.p95_speed_mps == pytest.approx(1.2, abs=0.05)
+    unweighted = one(people_table(rows.drop(columns=["loc_sigma_m"])), 3)
+    assert unweighted.path_length_m > WALK_PATH + 1.5
+
+
+def test_an_outlying_end_node_is_pulled_back():
+    # The last bin (k = 67..70) of the straight walk sits 1.5 m to the side. Tukey's end-point
+    # rule takes the median of that node (y = 3.5), its neighbour (y = 2) and the line through
+    # the two before it, extrapolated to its time (y = 2): the exit is (11.743, 2) exactly and
+    # the path exactly the straight walk's.
+    t = WALK_FRAMES / FPS
+    y = np.where(WALK_FRAMES >= 67, 3.5, 2.0)
+    p = one(people_table(track(3, WALK_FRAMES, 1.2 * t, y)), 3)
+    assert (p.exit_x_m, p.exit_y_m) == pytest.approx((1.2 * 68.5 / FPS, 2.0))
+    assert p.path_length_m == pytest.approx(WALK_PATH, abs=1e-9)
+
+
 def test_standing_person_barely_moves_despite_jitter():
     # Standing at (5, 5) with 8 cm jitter per axis. Frame to frame, each step is the difference of
     # two jitters (8 * sqrt(2) cm per axis), whose length averages 0.08 * sqrt(pi) = 0.142 m: over
@@ -124,10 +156,12 @@ def test_gap_longer_than_a_second_is_not_walked():
     # 18/7 = 2.5714 m over 2.5714 s; together 5.1429 m at 1 m/s.
     first = np.arange(22)
     second = np.arange(42, 64)
-    rows = pd.concat([
-        track(7, first, first / FPS, 0.0),
-        track(7, second, 20.0 + second / FPS, 0.0),
-    ])  # fmt: skip
+    rows = pd.concat(
+        [
+            track(7, first, first / FPS, 0.0),
+            track(7, second, 20.0 + second / FPS, 0.0),
+        ]
+    )
     p = one(people_table(rows), 7)
     assert p.rows == 44 and (p.first_frame, p.last_frame) == (0, 63)
     assert p.duration_s == pytest.approx(9.0)
@@ -143,11 +177,13 @@ def test_gap_longer_than_a_second_is_not_walked():
 
 
 def test_one_row_track_and_empty_positions():
-    rows = pd.concat([
-        track(4, [12], 3.0, -1.0, distance=[14.5], closest=[9.0], closest_s=[2.5]),
-        track(5, [0, 1, 2], np.nan, np.nan),
-        track(6, np.arange(8), [0.0, np.nan, 0.2, 0.3, np.nan, 0.5, 0.6, 0.7], 0.0),
-    ])  # fmt: skip
+    rows = pd.concat(
+        [
+            track(4, [12], 3.0, -1.0, distance=[14.5], closest=[9.0], closest_s=[2.5]),
+            track(5, [0, 1, 2], np.nan, np.nan),
+            track(6, np.arange(8), [0.0, np.nan, 0.2, 0.3, np.nan, 0.5, 0.6, 0.7], 0.0),
+        ]
+    )
     people = people_table(rows)
     assert list(people["track_id"]) == [4, 5, 6]
     p = one(people, 4)
@@ -242,12 +278,30 @@ def clip_rows(tmp_path_factory, example_clip, example_camera) -> pd.DataFrame:
     out = tmp_path_factory.mktemp("people")
     result = CliRunner().invoke(
         app,
-        ["process", str(example_clip), "--camera", str(example_camera), "--pose", "yolo",
-         "--end", "6", "--no-video", "--format", "csv", "--output", str(out)],
+        [
+            "process",
+            str(example_clip),
+            "--camera",
+            str(example_camera),
+            "--pose",
+            "yolo",
+            "--end",
+            "6",
+            "--no-video",
+            "--format",
+            "csv",
+            "--output",
+            str(out),
+        ],
         catch_exceptions=False,
-    )  # fmt: skip
+    )
     assert result.exit_code == 0, result.output
     return pd.read_csv(out / "campus_walk.tracks.csv")
+
+
+def weighted_mean(rows: pd.DataFrame) -> tuple[float, float]:
+    w = 1 / rows["loc_sigma_m"].to_numpy() ** 2
+    return tuple(float(np.average(rows[c], weights=w)) for c in ("bev_x_m", "bev_y_m"))
 
 
 def test_agrees_with_the_per_frame_table(clip_rows):
@@ -266,11 +320,13 @@ def test_agrees_with_the_per_frame_table(clip_rows):
         p = one(people, tid)
         if p.duration_s < 1.0:
             continue
-        # entry and exit: within MT's jitter of the mean of the first and last half second
+        # entry and exit: within MT's jitter of the first and last half second's mean, weighted
+        # by 1 / loc_sigma_m² (a person entering half out of the frame is placed metres off,
+        # with a sigma of metres: on this clip one such row would move the plain mean by 3 m)
         head = rows[rows["time_s"] < rows["time_s"].min() + 0.5]
         tail = rows[rows["time_s"] > rows["time_s"].max() - 0.5]
-        assert math.dist((p.entry_x_m, p.entry_y_m), head[["bev_x_m", "bev_y_m"]].mean()) < 0.5
-        assert math.dist((p.exit_x_m, p.exit_y_m), tail[["bev_x_m", "bev_y_m"]].mean()) < 0.5
+        assert math.dist((p.entry_x_m, p.entry_y_m), weighted_mean(head)) < 0.5
+        assert math.dist((p.exit_x_m, p.exit_y_m), weighted_mean(tail)) < 0.5
         # the smoothed path is at least the straight line from entry to exit, and shorter than
         # the jittery frame-to-frame sum
         net = math.dist((p.entry_x_m, p.entry_y_m), (p.exit_x_m, p.exit_y_m))
@@ -299,11 +355,11 @@ def test_walkers_path_and_speed_match_the_ground_truth(clip_rows, shared_data):
     names = ["frame", "id", "left", "top", "w", "h", "conf", "x", "y", "z"]
     gt = pd.read_csv(shared_data / "clips" / "campus_walk.gt.txt", header=None, names=names)
     gt["frame"] -= 1  # the ground truth counts frames from 1
-    gt = gt.assign(gx1=gt["left"], gy1=gt["top"], gx2=gt["left"] + gt["w"],
-                   gy2=gt["top"] + gt["h"])  # fmt: skip
+    gt = gt.assign(gx1=gt["left"], gy1=gt["top"], gx2=gt["left"] + gt["w"], gy2=gt["top"] + gt["h"])
     both = clip_rows.merge(gt, on="frame")
-    overlap = _box_iou(both[["x1", "y1", "x2", "y2"]].to_numpy(),
-                       both[["gx1", "gy1", "gx2", "gy2"]].to_numpy())  # fmt: skip
+    overlap = _box_iou(
+        both[["x1", "y1", "x2", "y2"]].to_numpy(), both[["gx1", "gy1", "gx2", "gy2"]].to_numpy()
+    )
     both = both[overlap > 0.5]
     pairs = both.groupby(["track_id", "id"]).size().rename("n").reset_index()
     pairs = pairs.sort_values("n").drop_duplicates("track_id", keep="last")

@@ -14,11 +14,13 @@ The summary therefore works on smoothed positions, sampled at about ``step_s`` (
    again adds no path and no speed, because how they got there was not seen.
 2. **Bins.** Each segment's time span is cut into a whole number of equal bins of about
    ``step_s`` (``round(span / step_s)`` bins, at least one); each bin becomes one node, at the
-   mean time and mean position of its rows. Means of whole bins are exact for straight walking,
-   also at a segment's ends.
+   mean time and mean position of its rows, each row weighted by ``1 / loc_sigma_m²`` (the
+   localizer's own uncertainty), so a row MT itself doubts barely counts. Weighted means of whole
+   bins are exact for straight walking, also at a segment's ends.
 3. **Median of 3.** Each coordinate of the nodes is replaced by the median of itself and its two
-   neighbours (a segment's first and last nodes stay), which removes single outlying nodes and
-   leaves straight walking unchanged.
+   neighbours, which removes single outlying nodes and leaves straight walking unchanged; a
+   segment's first and last nodes by the median of themselves, their neighbour and the line
+   through the next two nodes (Tukey's end-point rule).
 
 ``path_length_m`` sums the distances between consecutive nodes of each segment; ``mean_speed_mps``
 is that path over the time the nodes span; ``p95_speed_mps`` is the 95th percentile of the node to
@@ -66,7 +68,7 @@ PEOPLE_COLUMNS: tuple[tuple[str, str], ...] = (
     ("min_closest_pred_frame", "Int64"),
 )
 
-#: per-frame columns the summary reads
+#: per-frame columns the summary reads (``loc_sigma_m`` may be missing: equal weights then)
 INPUT_COLUMNS = (
     "frame",
     "time_s",
@@ -74,12 +76,16 @@ INPUT_COLUMNS = (
     "bev_x_m",
     "bev_y_m",
     "distance_m",
+    "loc_sigma_m",
     "closest_pred_m",
     "closest_pred_s",
 )
+OPTIONAL_COLUMNS = ("loc_sigma_m",)
 
 STEP_S = 0.5
 MAX_GAP_S = 1.0
+#: floor of the localizer's sigma in the weights, so no single row dominates a bin
+MIN_SIGMA_M = 0.05
 #: decimals written to the CSV (the Parquet file keeps full precision)
 CSV_DECIMALS = 3
 TIME_DECIMALS = 4
@@ -92,45 +98,72 @@ def _segments(t: np.ndarray, max_gap_s: float) -> list[slice]:
     return [slice(a, b) for a, b in itertools.pairwise(bounds)]
 
 
-def _median3(values: np.ndarray) -> np.ndarray:
-    """Centred running median of 3 along axis 0; the first and last entries stay."""
+def _median3(node_t: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """Centred running median of 3 along axis 0, with Tukey's end-point rule: an end node
+    becomes the median of itself, its (smoothed) neighbour and the straight line through the
+    next two smoothed nodes, extrapolated to its time. Straight walking stays exact."""
     if len(values) < 3:
         return values
     out = values.copy()
     out[1:-1] = np.median(np.stack([values[:-2], values[1:-1], values[2:]]), axis=0)
+    for end, near, far in ((0, 1, 2), (-1, -2, -3)):
+        slope = (out[near] - out[far]) / (node_t[near] - node_t[far])
+        line = out[near] + slope * (node_t[end] - node_t[near])
+        out[end] = np.median(np.stack([values[end], out[near], line]), axis=0)
     return out
 
 
-def _nodes(t: np.ndarray, values: np.ndarray, step_s: float) -> tuple[np.ndarray, np.ndarray]:
-    """One segment's smoothed nodes: bin means over equal bins of about ``step_s``, median of 3.
+def _nodes(
+    t: np.ndarray, values: np.ndarray, weights: np.ndarray, step_s: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """One segment's smoothed nodes: weighted bin means over equal bins of about ``step_s``,
+    then the median of 3.
 
-    ``t`` is sorted, ``values`` is N×C and finite. Returns (node times, node values C columns).
+    ``t`` is sorted, ``values`` is N×C and finite, ``weights`` positive. Returns (node times,
+    node values C columns); a node's time is weighted like its values, so the node of a bin of
+    straight walking lies on the walk whatever the weights.
     """
     span = float(t[-1] - t[0])
     bins = max(1, math.floor(span / step_s + 0.5))
     width = span / bins if span > 0 else 1.0
     index = np.minimum(((t - t[0]) / width).astype(np.int64), bins - 1)
-    counts = np.bincount(index, minlength=bins)
-    keep = counts > 0
-    node_t = np.bincount(index, weights=t, minlength=bins)[keep] / counts[keep]
+    total = np.bincount(index, weights=weights, minlength=bins)
+    keep = total > 0
+    node_t = np.bincount(index, weights=weights * t, minlength=bins)[keep] / total[keep]
     node_v = (
         np.stack(
-            [np.bincount(index, weights=col, minlength=bins)[keep] for col in values.T], axis=1
+            [np.bincount(index, weights=weights * col, minlength=bins)[keep] for col in values.T],
+            axis=1,
         )
-        / counts[keep, None]
+        / total[keep, None]
     )
-    return node_t, _median3(node_v)
+    return node_t, _median3(node_t, node_v)
+
+
+def _row_weights(track: pd.DataFrame) -> np.ndarray:
+    """Inverse-variance weights from the localizer's own uncertainty ``loc_sigma_m`` (floored
+    at :data:`MIN_SIGMA_M`): a person half out of the frame, placed 10 m off with b = 6 m, counts
+    a thousandth of a row with b = 0.2 m. Rows without a sigma get the track's median; a table
+    without the column, equal weights."""
+    if "loc_sigma_m" not in track.columns:
+        return np.ones(len(track))
+    sigma = track["loc_sigma_m"].to_numpy(np.float64)
+    ok = np.isfinite(sigma) & (sigma > 0)
+    if not ok.any():
+        return np.ones(len(track))
+    sigma = np.where(ok, sigma, np.median(sigma[ok]))
+    return 1.0 / np.maximum(sigma, MIN_SIGMA_M) ** 2
 
 
 def _smoothed(
-    t: np.ndarray, values: np.ndarray, step_s: float, max_gap_s: float
+    t: np.ndarray, values: np.ndarray, weights: np.ndarray, step_s: float, max_gap_s: float
 ) -> list[tuple[np.ndarray, np.ndarray]]:
     """Nodes of each segment of the rows whose ``values`` are all finite."""
     ok = np.isfinite(values).all(axis=1)
-    t, values = t[ok], values[ok]
+    t, values, weights = t[ok], values[ok], weights[ok]
     if len(t) == 0:
         return []
-    return [_nodes(t[s], values[s], step_s) for s in _segments(t, max_gap_s)]
+    return [_nodes(t[s], values[s], weights[s], step_s) for s in _segments(t, max_gap_s)]
 
 
 def _motion(segments: list[tuple[np.ndarray, np.ndarray]], step_s: float) -> dict[str, float]:
@@ -181,13 +214,14 @@ def _one_person(track: pd.DataFrame, step_s: float, max_gap_s: float) -> dict[st
         "duration_s": float(t[-1] - t[0]),
         "rows": len(track),
     }
+    weights = _row_weights(track)
     xy = track[["bev_x_m", "bev_y_m"]].to_numpy(np.float64)
-    row.update(_motion(_smoothed(t, xy, step_s, max_gap_s), step_s))
+    row.update(_motion(_smoothed(t, xy, weights, step_s, max_gap_s), step_s))
 
     row["min_distance_m"] = row["min_distance_s"] = math.nan
     row["min_distance_frame"] = pd.NA
     dist = track[["distance_m"]].to_numpy(np.float64)
-    nodes = _smoothed(t, dist, step_s, max_gap_s)
+    nodes = _smoothed(t, dist, weights, step_s, max_gap_s)
     if nodes:
         node_t = np.concatenate([n[0] for n in nodes])
         node_d = np.concatenate([n[1][:, 0] for n in nodes])
@@ -225,7 +259,7 @@ def people_table(
     """
     if step_s <= 0 or max_gap_s <= 0:
         raise ValueError(f"step_s and max_gap_s must be positive, got {step_s}, {max_gap_s}")
-    missing = [name for name in INPUT_COLUMNS if name not in rows.columns]
+    missing = [n for n in INPUT_COLUMNS if n not in rows.columns and n not in OPTIONAL_COLUMNS]
     if missing:
         raise InputError(f"the trajectory table lacks the columns {', '.join(missing)}")
     if rows.empty:
