@@ -179,3 +179,28 @@ def test_track_video_frames_are_the_pipelines_rgb_images(example_clip):
             np.testing.assert_array_equal(next(frames), cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB))
     finally:
         cap.release()
+
+
+def test_track_options_reach_the_tracker_settings(tmp_path):
+    """Each option (declared once in cli/tracking.TRACKER_OPTIONS) sets its TrackerConfig field;
+    the others keep TrackerConfig's defaults; without --video appearance and CMC are off."""
+    import dataclasses
+    import json
+
+    det = tmp_path / "det.txt"
+    det.write_text("".join(f"{f},-1,{10 + 3 * f},10,20,40,0.9\n" for f in range(1, 9)))
+    out = tmp_path / "t.txt"
+    options = ["--det-thresh", "0.5", "--max-age-s", "2", "--no-oru", "--inertia", "0.1"]
+    result = runner.invoke(app, ["track", str(det), "-o", str(out), *options])
+    assert result.exit_code == 0, result.output
+    settings = json.loads((tmp_path / "t.txt.json").read_text())["settings"]
+    want = dataclasses.replace(
+        TrackerConfig(),
+        det_thresh=0.5,
+        max_age_s=2.0,
+        oru=False,
+        inertia=0.1,
+        appearance=False,
+        cmc=False,
+    )
+    assert settings == dataclasses.asdict(want)

@@ -7,6 +7,7 @@ defaults are the options' defaults.
 from __future__ import annotations
 
 import logging
+from dataclasses import replace
 from pathlib import Path
 from typing import Annotated
 
@@ -15,13 +16,33 @@ from rich import box
 from rich.table import Table
 
 from mtvideo.cli.console import console
+from mtvideo.cli.dataclass_options import options_from
 from mtvideo.tracking.config import TrackerConfig
 
-#: the options' defaults: TrackerConfig's, so the command and the Python API agree
-_DEFAULT = TrackerConfig()
+#: the ``track`` command's tracker options, in --help order: one per TrackerConfig field, which
+#: gives the type and the default (so the command and the Python API agree)
+TRACKER_OPTIONS: dict[str, dict] = {
+    "appearance": {"help": "Appearance cost (needs --video)."},
+    "cmc": {"help": "Camera-motion compensation (needs --video)."},
+    "adaptive_weighting": {"help": "Adaptive weighting of the appearance cost."},
+    "det_thresh": {"help": "Track detections above this score."},
+    "max_age": {"help": "Frames a lost track is kept."},
+    "max_age_s": {"help": "Seconds a lost track is kept (overrides --max-age)."},
+    "min_hits": {"help": "Matches before a track is output."},
+    "iou_threshold": {"help": "Minimum IoU of a match."},
+    "delta_t": {"help": "Frames spanned by OCM's direction."},
+    "inertia": {"help": "Weight of OCM's direction term."},
+    "oru": {"help": "Re-update a found track (off: ablation)."},
+    "ocr": {"help": "Recovery round (off: ablation)."},
+    "w_association_emb": {"help": "Weight of the appearance cost."},
+    "alpha_fixed_emb": {"help": "Appearance EMA factor for a fully trusted detection."},
+    "aw_param": {"help": "Cap of adaptive weighting's difference."},
+    "reid_model": {"help": "TorchScript ReID model instead of the colour descriptor."},
+}
 log = logging.getLogger(__name__)
 
 
+@options_from(TrackerConfig(), TRACKER_OPTIONS, "config")
 def track(
     detections: Annotated[
         Path, typer.Argument(help="MOTChallenge detections (frame, id, left, top, w, h, score).")
@@ -33,76 +54,15 @@ def track(
     fps: Annotated[
         float | None, typer.Option(help="Frame rate (default: the video's, else 25).")
     ] = None,
-    appearance: Annotated[
-        bool, typer.Option(help="Appearance cost (needs --video).")
-    ] = _DEFAULT.appearance,
-    cmc: Annotated[
-        bool, typer.Option(help="Camera-motion compensation (needs --video).")
-    ] = _DEFAULT.cmc,
-    adaptive_weighting: Annotated[
-        bool, typer.Option(help="Adaptive weighting of the appearance cost.")
-    ] = _DEFAULT.adaptive_weighting,
-    det_thresh: Annotated[float, typer.Option(help="Track detections above this score.")] = (
-        _DEFAULT.det_thresh
-    ),
-    max_age: Annotated[int, typer.Option(help="Frames a lost track is kept.")] = _DEFAULT.max_age,
-    max_age_s: Annotated[
-        float | None, typer.Option(help="Seconds a lost track is kept (overrides --max-age).")
-    ] = _DEFAULT.max_age_s,
-    min_hits: Annotated[int, typer.Option(help="Matches before a track is output.")] = (
-        _DEFAULT.min_hits
-    ),
-    iou_threshold: Annotated[float, typer.Option(help="Minimum IoU of a match.")] = (
-        _DEFAULT.iou_threshold
-    ),
-    delta_t: Annotated[
-        int, typer.Option(help="Frames spanned by OCM's direction.")
-    ] = _DEFAULT.delta_t,
-    inertia: Annotated[
-        float, typer.Option(help="Weight of OCM's direction term.")
-    ] = _DEFAULT.inertia,
-    oru: Annotated[
-        bool, typer.Option(help="Re-update a found track (off: ablation).")
-    ] = _DEFAULT.oru,
-    ocr: Annotated[bool, typer.Option(help="Recovery round (off: ablation).")] = _DEFAULT.ocr,
-    w_association_emb: Annotated[float, typer.Option(help="Weight of the appearance cost.")] = (
-        _DEFAULT.w_association_emb
-    ),
-    alpha_fixed_emb: Annotated[
-        float, typer.Option(help="Appearance EMA factor for a fully trusted detection.")
-    ] = _DEFAULT.alpha_fixed_emb,
-    aw_param: Annotated[float, typer.Option(help="Cap of adaptive weighting's difference.")] = (
-        _DEFAULT.aw_param
-    ),
-    reid_model: Annotated[
-        str | None, typer.Option(help="TorchScript ReID model instead of the colour descriptor.")
-    ] = _DEFAULT.reid_model,
+    config: TrackerConfig | None = None,  # the tracker's options (TRACKER_OPTIONS)
     overwrite: Annotated[bool, typer.Option(help="Replace an existing output file.")] = False,
 ) -> None:
     """Track MOTChallenge detections with Deep OC-SORT and write MOTChallenge tracks."""
     from mtvideo.tracking.run import track_file
 
-    if video is None and (appearance or cmc):
+    if video is None and (config.appearance or config.cmc):
         log.info("no --video: appearance and camera-motion compensation are off")
-        appearance = cmc = False
-    config = TrackerConfig(
-        det_thresh=det_thresh,
-        max_age=max_age,
-        max_age_s=max_age_s,
-        min_hits=min_hits,
-        iou_threshold=iou_threshold,
-        delta_t=delta_t,
-        inertia=inertia,
-        oru=oru,
-        ocr=ocr,
-        appearance=appearance,
-        cmc=cmc,
-        adaptive_weighting=adaptive_weighting,
-        w_association_emb=w_association_emb,
-        alpha_fixed_emb=alpha_fixed_emb,
-        aw_param=aw_param,
-        reid_model=reid_model,
-    )
+        config = replace(config, appearance=False, cmc=False)
     summary = track_file(detections, output, config, video=video, fps=fps, overwrite=overwrite)
     table = Table(title=f"tracks → {output}", title_justify="left", box=box.SIMPLE)
     for name in ("frames", "detections", "output rows", "tracks", "seconds", "frames/s"):

@@ -1,21 +1,19 @@
 """The ``train`` commands' hyperparameter options, declared once for the three stages.
 
-Each stage exposes some fields of :class:`~mtvideo.model.settings.TrainSettings`; the option's type
-comes from that field, its default from the stage's :data:`~mtvideo.model.settings.STAGE_DEFAULTS`,
-its help and bounds from :data:`OPTIONS`. A command decorated with :func:`train_options` takes
-``settings: TrainSettings`` and gets the stage's defaults with the given options applied.
+Each stage exposes some fields of :class:`~mtvideo.model.settings.TrainSettings`; the option's
+type comes from that field, its default from the stage's
+:data:`~mtvideo.model.settings.STAGE_DEFAULTS`, its help and bounds from :data:`OPTIONS`. A
+command decorated with :func:`train_options` takes ``settings: TrainSettings`` and gets the
+stage's defaults with the given options applied.
 """
 
 from __future__ import annotations
 
-import functools
-import inspect
 from collections.abc import Callable
-from dataclasses import replace
-from enum import Enum, StrEnum
-from typing import Annotated, Any, get_type_hints
+from enum import StrEnum
+from typing import Any
 
-import typer
+from mtvideo.cli.dataclass_options import options_from
 
 
 class Target(StrEnum):
@@ -79,44 +77,13 @@ STAGE_FIELDS: dict[str, tuple[str, ...]] = {
 HELP_OVERRIDES = {("joint", "lr"): "Predictor learning rate."}
 
 
-def _option(stage: str, name: str, field_type: type, default: Any) -> inspect.Parameter:
-    spec = dict(OPTIONS[name])
-    kind = spec.pop("type", field_type)
-    if (stage, name) in HELP_OVERRIDES:
-        spec["help"] = HELP_OVERRIDES[(stage, name)]
-    if issubclass(kind, Enum):
-        default = kind(default)
-    return inspect.Parameter(
-        name,
-        inspect.Parameter.POSITIONAL_OR_KEYWORD,
-        annotation=Annotated[kind, typer.Option(**spec)],
-        default=default,
-    )
-
-
 def train_options(stage: str) -> Callable[[Callable], Callable]:
     """Replace a command's ``settings`` parameter by the stage's options (see module doc)."""
-    from mtvideo.model.settings import STAGE_DEFAULTS, TrainSettings
+    from mtvideo.model.settings import STAGE_DEFAULTS
 
-    defaults = STAGE_DEFAULTS[stage]
-    types = get_type_hints(TrainSettings)
-    names = STAGE_FIELDS[stage]
-    options = [_option(stage, n, types[n], getattr(defaults, n)) for n in names]
-
-    def decorate(command: Callable) -> Callable:
-        signature = inspect.signature(command, eval_str=True)
-        params = []
-        for param in signature.parameters.values():
-            params.extend(options if param.name == "settings" else [param])
-
-        @functools.wraps(command)
-        def run(**kwargs: Any) -> Any:
-            values = {n: kwargs.pop(n) for n in names}
-            values = {n: v.value if isinstance(v, Enum) else v for n, v in values.items()}
-            return command(settings=replace(defaults, **values), **kwargs)
-
-        run.__signature__ = signature.replace(parameters=params)  # type: ignore[attr-defined]
-        run.__annotations__ = {p.name: p.annotation for p in params}
-        return run
-
-    return decorate
+    specs = {}
+    for name in STAGE_FIELDS[stage]:
+        specs[name] = dict(OPTIONS[name])
+        if (stage, name) in HELP_OVERRIDES:
+            specs[name]["help"] = HELP_OVERRIDES[(stage, name)]
+    return options_from(STAGE_DEFAULTS[stage], specs, "settings")
