@@ -13,7 +13,9 @@ and the ``mtvideo train`` / ``mtvideo evaluate`` commands. Data format: :mod:`mt
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from mtvideo.lazy import lazy_getattr
 
 if TYPE_CHECKING:
     from mtvideo.model.checkpoint import (
@@ -64,9 +66,4 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> Any:
-    if name not in _WHERE:
-        raise AttributeError(f"module 'mtvideo.model' has no attribute {name!r}")
-    import importlib
-
-    return getattr(importlib.import_module(f"mtvideo.model.{_WHERE[name]}"), name)
+__getattr__ = lazy_getattr(__name__, _WHERE)

@@ -12,7 +12,9 @@ With ``appearance``, ``cmc`` and ``adaptive_weighting`` off it behaves as the of
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from mtvideo.lazy import lazy_getattr
 
 if TYPE_CHECKING:
     from mtvideo.tracking.appearance import ColourDescriptor, TorchScriptReID
@@ -47,9 +49,4 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> Any:
-    if name not in _WHERE:
-        raise AttributeError(f"module 'mtvideo.tracking' has no attribute {name!r}")
-    import importlib
-
-    return getattr(importlib.import_module(f"mtvideo.tracking.{_WHERE[name]}"), name)
+__getattr__ = lazy_getattr(__name__, _WHERE)
