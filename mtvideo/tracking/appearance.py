@@ -23,19 +23,23 @@ import cv2
 import numpy as np
 
 from mtvideo.errors import InputError
+from mtvideo.pose.types import Keypoint
 
 H_BINS, S_BINS, V_BINS = 16, 4, 8
 #: keypoints below this confidence do not anchor a region
 KEYPOINT_MIN_CONF = 0.2
-# COCO indices
-_LS, _RS, _LE, _RE, _LW, _RW = 5, 6, 7, 8, 9, 10
-_LH, _RH, _LK, _RK, _LA, _RA = 11, 12, 13, 14, 15, 16
+_K = Keypoint
 #: region name → list of limb segments (or the torso polygon) as keypoint indices
 REGIONS: dict[str, tuple[tuple[int, ...], ...]] = {
-    "torso": ((_LS, _RS, _RH, _LH),),
-    "arms": ((_LS, _LE), (_LE, _LW), (_RS, _RE), (_RE, _RW)),
-    "thighs": ((_LH, _LK), (_RH, _RK)),
-    "shins": ((_LK, _LA), (_RK, _RA)),
+    "torso": ((_K.LEFT_SHOULDER, _K.RIGHT_SHOULDER, _K.RIGHT_HIP, _K.LEFT_HIP),),
+    "arms": (
+        (_K.LEFT_SHOULDER, _K.LEFT_ELBOW),
+        (_K.LEFT_ELBOW, _K.LEFT_WRIST),
+        (_K.RIGHT_SHOULDER, _K.RIGHT_ELBOW),
+        (_K.RIGHT_ELBOW, _K.RIGHT_WRIST),
+    ),
+    "thighs": ((_K.LEFT_HIP, _K.LEFT_KNEE), (_K.RIGHT_HIP, _K.RIGHT_KNEE)),
+    "shins": ((_K.LEFT_KNEE, _K.LEFT_ANKLE), (_K.RIGHT_KNEE, _K.RIGHT_ANKLE)),
 }
 #: without keypoints: bands of the box (fractions of its height, central 60 % of its width),
 #: stored in the slots of the regions they stand in for, so every descriptor has one layout
@@ -139,8 +143,8 @@ class ColourDescriptor:
 
 
 def _torso_height(kps: np.ndarray) -> float:
-    shoulders = kps[[_LS, _RS]]
-    hips = kps[[_LH, _RH]]
+    shoulders = kps[[_K.LEFT_SHOULDER, _K.RIGHT_SHOULDER]]
+    hips = kps[[_K.LEFT_HIP, _K.RIGHT_HIP]]
     if (shoulders[:, 2] < KEYPOINT_MIN_CONF).all() or (hips[:, 2] < KEYPOINT_MIN_CONF).all():
         return 0.0
     s = shoulders[shoulders[:, 2] >= KEYPOINT_MIN_CONF, :2].mean(axis=0)
