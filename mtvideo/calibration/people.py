@@ -170,6 +170,8 @@ def _initial_ground(
 #: (m/s): the face sits in front of the neck and leans with the walk, the swinging ankle trails
 #: (simulator means, ``benchmarks/calibration.py --ratios``).
 PART_OFFSETS = ((0.043, 0.015), (0.010, 0.011), (0.0, 0.0), (-0.019, -0.038))
+#: Residual (in expected spreads) beyond which the soft-L1 loss grows linearly.
+_FSCALE = 1.5
 #: Loss of the final refinement (the first pass is soft-L1 from the initial camera).
 FINAL_LOSS = "soft_l1"
 #: Below this speed (m/s) the walking direction is unknown and no offset is modelled.
@@ -283,7 +285,7 @@ def refine(
         x0,
         jac_sparsity=prob.sparsity(),
         loss=loss,
-        f_scale=1.5,
+        f_scale=_FSCALE,
         x_scale="jac",
         method="trf",
         tr_solver="lsmr",
@@ -311,6 +313,20 @@ def refine(
     )
 
 
+def _tukey_location(dev: np.ndarray, scale: float) -> float:
+    m = float(np.median(dev))
+    for _ in range(20):
+        z = (dev - m) / scale
+        w = np.where(np.abs(z) < 1, (1 - z**2) ** 2, 0.0)
+        if w.sum() <= 0:
+            break
+        m_new = float(np.sum(w * dev) / w.sum())
+        if abs(m_new - m) < 1e-7:
+            return m_new
+        m = m_new
+    return m
+
+
 def rescale_to_prior(fit: Fit, stature_m: float, stature_sd: float, c: float = 4.0) -> Fit:
     """The scene scaled so that the adults' statures centre on the prior: a Tukey-biweight
     location of the log statures (children, sitting people and bad tracks beyond ``c`` prior
@@ -318,19 +334,7 @@ def rescale_to_prior(fit: Fit, stature_m: float, stature_sd: float, c: float = 4
     prior sets it, and a plain least-squares prior would let 15 % children raise the camera by
     5–8 % (simulator)."""
     dev = np.log(fit.stature) - math.log(stature_m)
-    sd = stature_sd / stature_m
-    m = float(np.median(dev))
-    for _ in range(20):
-        z = (dev - m) / (c * sd)
-        w = np.where(np.abs(z) < 1, (1 - z**2) ** 2, 0.0)
-        if w.sum() <= 0:
-            break
-        m_new = float(np.sum(w * dev) / w.sum())
-        if abs(m_new - m) < 1e-7:
-            m = m_new
-            break
-        m = m_new
-    k = math.exp(-m)
+    k = math.exp(-_tukey_location(dev, c * stature_sd / stature_m))
     return Fit(
         focal_px=fit.focal_px, pitch_rad=fit.pitch_rad, roll_rad=fit.roll_rad,
         height_m=fit.height_m * k, ground=fit.ground * k, stature=fit.stature * k,
