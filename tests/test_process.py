@@ -135,7 +135,7 @@ def test_summary(full_run):
 
 def test_level_default_camera(tmp_path, example_clip, poses_file):
     result = run("process", str(example_clip), "--poses", str(poses_file), "--no-video",
-                 "--output", str(tmp_path))  # fmt: skip
+                 "--no-self-calibration", "--output", str(tmp_path))  # fmt: skip
     assert result.exit_code == 0, result.output
     df = _tracks(tmp_path)
     assert np.isfinite(df[["bev_x_m", "bev_y_m", "distance_m"]]).all().all()
@@ -145,6 +145,21 @@ def test_level_default_camera(tmp_path, example_clip, poses_file):
     summary = json.loads((tmp_path / "campus_walk.summary.json").read_text())
     assert summary["camera"]["pose_known"] is False
     assert not (tmp_path / "campus_walk.annotated.mp4").exists()
+
+
+def test_without_a_camera_file_the_run_self_calibrates(tmp_path, example_clip, poses_file):
+    """No --camera: the camera comes from the people (reusing the run's own poses), the BEV is
+    in the camera-centred frame and the summary records the estimate and its uncertainty."""
+    result = run("process", str(example_clip), "--poses", str(poses_file), "--no-video",
+                 "--output", str(tmp_path))  # fmt: skip
+    assert result.exit_code == 0, result.output
+    summary = json.loads((tmp_path / "campus_walk.summary.json").read_text())
+    camera, calib = summary["camera"], summary["camera"]["self_calibration"]
+    assert camera["pose_known"] is True and camera["source"].startswith("self-calibrated")
+    assert calib["ok"] is True and calib["n_people"] >= 5
+    assert calib["height_m_std"] > 0 and calib["pitch_deg_std"] > 0
+    df = _tracks(tmp_path)
+    assert (df["bev_y_m"] > 0).all() and (df["predicted"] == 1).any()
 
 
 def test_fps_override(tmp_path, example_clip, example_camera, poses_file):

@@ -56,7 +56,8 @@ def _stderr_lines(result) -> list[str]:
 def test_ctrl_c_single_video(tmp_path, example_clip):
     out = tmp_path / "out"
     result = _interrupt_while_writing(["process", str(example_clip), "-o", str(out), "--pose",
-                                       "yolo", "--imgsz", "320", "--end", "15"], out)  # fmt: skip
+                                       "yolo", "--imgsz", "320", "--end", "15",
+                                       "--no-self-calibration"], out)  # fmt: skip
     assert result.returncode == 130, result.stderr
     assert "Traceback" not in result.stderr
     assert _stderr_lines(result) == ["interrupted"], result.stderr
@@ -72,7 +73,7 @@ def test_ctrl_c_parallel_batch(tmp_path, example_clip):
     out = tmp_path / "out"
     result = _interrupt_while_writing(["process", str(tree), "-o", str(out), "--jobs", "2",
                                        "--pose", "yolo", "--imgsz", "320", "--end", "15",
-                                       "--no-video"], out)  # fmt: skip
+                                       "--no-video", "--no-self-calibration"], out)  # fmt: skip
     assert result.returncode == 130, result.stderr
     assert "Traceback" not in result.stderr and "KeyboardInterrupt" not in result.stderr
     assert _stderr_lines(result) == ["interrupted, re-run to resume"], result.stderr

@@ -86,11 +86,14 @@ def test_real_keypoints_give_finite_plausible_distances(kitti):
 
 
 def test_kitti_evaluation_matches_results_json_snapshot(shared_data, tmp_path):
-    """Drift snapshot: ``evaluate`` on the KITTI sample gives the row recorded in results.json by
-    the same code (it guards against unintended changes, it does not show the row is right)."""
+    """Drift snapshot: ``evaluate --all-keypoints`` on the KITTI sample gives the row recorded in
+    results.json by the same code (it guards against unintended changes, it does not show the row
+    is right). results.json feeds the localizer every keypoint; ``process``'s rule is scored in
+    tests/test_evaluate_kitti.py."""
     out = tmp_path / "kitti.json"
     res = runner.invoke(app, ["evaluate", "--data", str(shared_data / "kitti_pifpaf" /
-                                                       "train.json"), "--json", str(out)],
+                                                       "train.json"), "--json", str(out),
+                              "--all-keypoints"],
                         terminal_width=200)  # fmt: skip
     assert res.exit_code == 0, res.output
     got = json.loads(out.read_text())["overall"]

@@ -123,7 +123,15 @@ class OutputSet:
                     path.unlink()
 
     def abort(self) -> None:
-        for sink in self._sinks.values():
+        """Discard every new file. The temporary files go first, all of them, before any sink is
+        closed: closing can take a while (a writer thread, a Parquet footer), and a second Ctrl-C
+        then must not leave a file behind."""
+        sinks = list(self._sinks.values())
+        self._sinks.clear()
+        for sink in sinks:
+            with contextlib.suppress(OSError):
+                sink.temp_path.unlink()
+        for sink in sinks:
             with contextlib.suppress(Exception):
                 sink.abort()
-        self._sinks.clear()
+        remove_leftovers(list(self._every.values()))  # a sink interrupted while it opened
