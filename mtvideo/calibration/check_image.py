@@ -123,12 +123,28 @@ def draw_check_image(
         if min(v_left, v_right) < h and max(v_left, v_right) > 0:
             p0, p1 = (0, round(v_left)), (w - 1, round(v_right))
             cv2.line(img, p0, p1, _HORIZON, 2, cv2.LINE_AA)
-            cv2.putText(img, label, (8, round(v_left) - 6), cv2.FONT_HERSHEY_SIMPLEX, 0.5,
-                        _HORIZON, 1, cv2.LINE_AA)  # fmt: skip
+            cv2.putText(
+                img,
+                label,
+                (8, round(v_left) - 6),
+                cv2.FONT_HERSHEY_SIMPLEX,
+                0.5,
+                _HORIZON,
+                1,
+                cv2.LINE_AA,
+            )
         else:
             where = "above" if max(v_left, v_right) <= 0 else "below"
-            cv2.putText(img, f"horizon {where} the image", (8, 42), cv2.FONT_HERSHEY_SIMPLEX,
-                        0.5, _HORIZON, 1, cv2.LINE_AA)  # fmt: skip
+            cv2.putText(
+                img,
+                f"horizon {where} the image",
+                (8, 42),
+                cv2.FONT_HERSHEY_SIMPLEX,
+                0.5,
+                _HORIZON,
+                1,
+                cv2.LINE_AA,
+            )
     drawn = 0
     for person in sorted(people or [], key=lambda p: -float(p.keypoints[:, 2].sum())):
         if drawn >= max_people:
@@ -145,24 +161,47 @@ def draw_check_image(
         a, b = np.round(uv).astype(int)
         cv2.line(img, tuple(a), tuple(b), _BAR, 2, cv2.LINE_AA)
         cv2.circle(img, tuple(a), 3, _BAR, -1, cv2.LINE_AA)
-        cv2.putText(img, f"{stature:.2f} m", (int(b[0]) + 4, int(b[1])),
-                    cv2.FONT_HERSHEY_SIMPLEX, 0.45, _BAR, 1, cv2.LINE_AA)  # fmt: skip
+        cv2.putText(
+            img,
+            f"{stature:.2f} m",
+            (int(b[0]) + 4, int(b[1])),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            0.45,
+            _BAR,
+            1,
+            cv2.LINE_AA,
+        )
         drawn += 1
     if points is not None:
         pts = np.asarray(points, dtype=np.float64)
         proj, _ = camera.project(np.c_[pts[:, 2:4], np.zeros(len(pts))])
         for (u, v), (pu, pv) in zip(pts[:, :2], proj, strict=True):
             cv2.circle(img, (round(u), round(v)), 6, _POINT, 2, cv2.LINE_AA)
-            cv2.drawMarker(img, (round(pu), round(pv)), _REPROJ, cv2.MARKER_CROSS,
-                           10, 2)  # fmt: skip
+            cv2.drawMarker(img, (round(pu), round(pv)), _REPROJ, cv2.MARKER_CROSS, 10, 2)
     caption = title or camera.source
     cv2.rectangle(img, (0, 0), (w, 22), (0, 0, 0), -1)
-    cv2.putText(img, caption[: max(10, w // 7)], (6, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.45,
-                (255, 255, 255), 1, cv2.LINE_AA)  # fmt: skip
+    cv2.putText(
+        img,
+        caption[: max(10, w // 7)],
+        (6, 16),
+        cv2.FONT_HERSHEY_SIMPLEX,
+        0.45,
+        (255, 255, 255),
+        1,
+        cv2.LINE_AA,
+    )
     legend = "grid 1 m (5 m bold) | green: 1.70 m bar on the feet, label = estimated stature"
     cv2.rectangle(img, (0, h - 20), (w, h), (0, 0, 0), -1)
-    cv2.putText(img, legend[: max(10, w // 7)], (6, h - 6), cv2.FONT_HERSHEY_SIMPLEX, 0.4,
-                (255, 255, 255), 1, cv2.LINE_AA)  # fmt: skip
+    cv2.putText(
+        img,
+        legend[: max(10, w // 7)],
+        (6, h - 6),
+        cv2.FONT_HERSHEY_SIMPLEX,
+        0.4,
+        (255, 255, 255),
+        1,
+        cv2.LINE_AA,
+    )
     return img
 
 

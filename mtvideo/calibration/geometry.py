@@ -94,11 +94,19 @@ def rotations(pitch_rad: np.ndarray, roll_rad: np.ndarray) -> np.ndarray:
     zero, one = np.zeros_like(p), np.ones_like(p)
     base = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
     pitch = np.stack(
-        [np.stack([one, zero, zero], -1), np.stack([zero, cp, sp], -1),
-         np.stack([zero, -sp, cp], -1)], -2
-    )  # fmt: skip
+        [
+            np.stack([one, zero, zero], -1),
+            np.stack([zero, cp, sp], -1),
+            np.stack([zero, -sp, cp], -1),
+        ],
+        -2,
+    )
     roll = np.stack(
-        [np.stack([cr, -sr, zero], -1), np.stack([sr, cr, zero], -1),
-         np.stack([zero, zero, one], -1)], -2
-    )  # fmt: skip
+        [
+            np.stack([cr, -sr, zero], -1),
+            np.stack([sr, cr, zero], -1),
+            np.stack([zero, zero, one], -1),
+        ],
+        -2,
+    )
     return base @ pitch @ roll

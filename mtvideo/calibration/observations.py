@@ -20,26 +20,27 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from mtvideo.pose.types import Keypoint as K
 from mtvideo.pose.types import Person
 
 #: Height above the ground of each COCO keypoint used, as a fraction of stature (simulator means
 #: over walking and standing adults; the ankles' is the mean of the planted and the swinging foot).
 KEYPOINT_RATIOS: dict[int, float] = {
-    0: 0.903,  # nose
-    1: 0.927, 2: 0.927,  # eyes
-    3: 0.916, 4: 0.916,  # ears
-    5: 0.810, 6: 0.810,  # shoulders
-    11: 0.522, 12: 0.522,  # hips
-    15: 0.0565, 16: 0.0565,  # ankles
+    K.NOSE: 0.903,
+    K.LEFT_EYE: 0.927, K.RIGHT_EYE: 0.927,
+    K.LEFT_EAR: 0.916, K.RIGHT_EAR: 0.916,
+    K.LEFT_SHOULDER: 0.810, K.RIGHT_SHOULDER: 0.810,
+    K.LEFT_HIP: 0.522, K.RIGHT_HIP: 0.522,
+    K.LEFT_ANKLE: 0.0565, K.RIGHT_ANKLE: 0.0565,
 }  # fmt: skip
 #: The parts of the body axis: keypoints, and the 3D spread of the part about the axis point at
 #: its ratio height, in statures (height jitter plus the sideways and forward offsets of the
 #: keypoints while walking) when both sides / only one side are found.
 PARTS: tuple[tuple[str, tuple[int, ...], float, float], ...] = (
-    ("head", (0, 1, 2, 3, 4), 0.025, 0.04),
-    ("shoulders", (5, 6), 0.02, 0.08),
-    ("hips", (11, 12), 0.02, 0.06),
-    ("ankles", (15, 16), 0.04, 0.09),
+    ("head", (K.NOSE, K.LEFT_EYE, K.RIGHT_EYE, K.LEFT_EAR, K.RIGHT_EAR), 0.025, 0.04),
+    ("shoulders", (K.LEFT_SHOULDER, K.RIGHT_SHOULDER), 0.02, 0.08),
+    ("hips", (K.LEFT_HIP, K.RIGHT_HIP), 0.02, 0.06),
+    ("ankles", (K.LEFT_ANKLE, K.RIGHT_ANKLE), 0.04, 0.09),
 )
 HEAD, SHOULDERS, HIPS, ANKLES = range(len(PARTS))
 #: Head-to-ankle span as a fraction of stature (for pixel sizes).
@@ -151,9 +152,15 @@ def extract(
     if not rows:
         n = len(PARTS)
         return Observations(
-            np.zeros((0, n, 2)), np.zeros((0, n)), np.zeros((0, n)), np.zeros((0, n), bool),
-            np.zeros(0, np.int64), np.zeros(0), np.zeros(0, np.int64), np.zeros(0),
-        )  # fmt: skip
+            np.zeros((0, n, 2)),
+            np.zeros((0, n)),
+            np.zeros((0, n)),
+            np.zeros((0, n), bool),
+            np.zeros(0, np.int64),
+            np.zeros(0),
+            np.zeros(0, np.int64),
+            np.zeros(0),
+        )
     uv, sigma, ratio, mask, frame, time_s, size = (np.array(c) for c in zip(*rows, strict=True))
     frame = frame.astype(np.int64)
     track = link_tracks(uv[:, ANKLES], size, frame, time_s)

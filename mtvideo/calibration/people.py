@@ -63,8 +63,9 @@ def _verticality(
     R (C, 3, 3))."""
     w, h = image_size
     down = -R[:, 2, :]  # world down in camera coordinates (rows of R are world axes)
-    V = np.c_[down[:, 0] * focal + w / 2 * down[:, 2], down[:, 1] * focal + h / 2 * down[:, 2],
-              down[:, 2]]  # fmt: skip
+    V = np.c_[
+        down[:, 0] * focal + w / 2 * down[:, 2], down[:, 1] * focal + h / 2 * down[:, 2], down[:, 2]
+    ]
     foot, head = obs.foot, obs.head
     d = head - foot
     length = np.linalg.norm(d, axis=1)
@@ -84,9 +85,13 @@ def relative_statures(
 
     def slope(uv: np.ndarray) -> np.ndarray:
         ray = np.stack(
-            [(uv[:, 0] - w / 2)[None] / focal[:, None], (uv[:, 1] - h / 2)[None] / focal[:, None],
-             np.ones((len(focal), len(uv)))], -1
-        )  # fmt: skip
+            [
+                (uv[:, 0] - w / 2)[None] / focal[:, None],
+                (uv[:, 1] - h / 2)[None] / focal[:, None],
+                np.ones((len(focal), len(uv))),
+            ],
+            -1,
+        )
         ray = np.einsum("cij,cnj->cni", R, ray)
         return ray[..., 2] / np.maximum(np.hypot(ray[..., 0], ray[..., 1]), 1e-12)
 
@@ -128,9 +133,11 @@ def initial_camera(
     F, P, Rr = np.meshgrid(focal, pitch, roll, indexing="ij")
     F, P, Rr = F.ravel(), P.ravel(), Rr.ravel()
     scores = np.concatenate(
-        [_grid_scores(obs, image_size, F[i : i + 256], P[i : i + 256], Rr[i : i + 256])
-         for i in range(0, len(F), 256)]
-    )  # fmt: skip
+        [
+            _grid_scores(obs, image_size, F[i : i + 256], P[i : i + 256], Rr[i : i + 256])
+            for i in range(0, len(F), 256)
+        ]
+    )
     best = int(np.argmin(scores))
     start = np.array([math.log(F[best]), P[best], Rr[best]])
     sol = minimize(
@@ -150,9 +157,14 @@ def initial_camera(
 
 
 def _initial_ground(
-    obs: Observations, image_size: tuple[int, int], f: float, pitch: float, roll: float, h: float,
+    obs: Observations,
+    image_size: tuple[int, int],
+    f: float,
+    pitch: float,
+    roll: float,
+    h: float,
     stature_m: float,
-) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+) -> tuple[np.ndarray, np.ndarray]:
     """Ground points (N, 2) from the ankle rays, and which observations have one."""
     w, hh = image_size
     R = rotations(pitch, roll)
@@ -336,10 +348,15 @@ def rescale_to_prior(fit: Fit, stature_m: float, stature_sd: float, c: float = 4
     dev = np.log(fit.stature) - math.log(stature_m)
     k = math.exp(-_tukey_location(dev, c * stature_sd / stature_m))
     return Fit(
-        focal_px=fit.focal_px, pitch_rad=fit.pitch_rad, roll_rad=fit.roll_rad,
-        height_m=fit.height_m * k, ground=fit.ground * k, stature=fit.stature * k,
-        inlier=fit.inlier, rms_px=fit.rms_px,
-    )  # fmt: skip
+        focal_px=fit.focal_px,
+        pitch_rad=fit.pitch_rad,
+        roll_rad=fit.roll_rad,
+        height_m=fit.height_m * k,
+        ground=fit.ground * k,
+        stature=fit.stature * k,
+        inlier=fit.inlier,
+        rms_px=fit.rms_px,
+    )
 
 
 def fit_people(
@@ -360,9 +377,13 @@ def fit_people(
     if len(obs) < 10 or obs.n_tracks < 2:
         return None, obs, None
     x0 = np.concatenate(
-        [[math.log(f), pitch, roll, math.log(h)], ground[:, 0], ground[:, 1],
-         np.full(obs.n_tracks, math.log(stature_m))]
-    )  # fmt: skip
+        [
+            [math.log(f), pitch, roll, math.log(h)],
+            ground[:, 0],
+            ground[:, 1],
+            np.full(obs.n_tracks, math.log(stature_m)),
+        ]
+    )
     first = refine(obs, image_size, x0, stature_m, stature_sd)
     motion = walking_motion(obs, first.ground)
     fit = refine(obs, image_size, first.x0, stature_m, stature_sd, motion, loss=FINAL_LOSS)

@@ -126,10 +126,14 @@ def calibrate_from_points(
     R = Rcw.T
     C = (-R @ tvec.reshape(3)).reshape(3)
     cam = Camera(
-        K=K, R_world_from_cam=R, center_world=C, dist=None if dist is None else np.asarray(dist),
+        K=K,
+        R_world_from_cam=R,
+        center_world=C,
+        dist=None if dist is None else np.asarray(dist),
         image_size=(int(image_size[0]), int(image_size[1])),
-        source=f"{source} ({len(pts)} ground points, focal {how})", pose_known=True,
-    )  # fmt: skip
+        source=f"{source} ({len(pts)} ground points, focal {how})",
+        pose_known=True,
+    )
     proj, _ = cam.project(obj)
     return PointsCalibration(cam, np.linalg.norm(proj - uv, axis=1), how)
 

@@ -78,14 +78,22 @@ class SelfCalibration:
                 raise ValueError(f"no camera: {self.reason}")
             focal = focal_from_hfov(hfov_deg, size[0])
         cam = simple_camera(
-            float(focal), float(e["height_m"]), float(e["pitch_deg"]), float(e["roll_deg"]),
-            (int(size[0]), int(size[1])), self.source if self.ok else f"partly {self.source}",
-        )  # fmt: skip
+            float(focal),
+            float(e["height_m"]),
+            float(e["pitch_deg"]),
+            float(e["roll_deg"]),
+            (int(size[0]), int(size[1])),
+            self.source if self.ok else f"partly {self.source}",
+        )
         return Camera(
-            K=cam.K, R_world_from_cam=cam.R_world_from_cam, center_world=cam.center_world,
-            image_size=cam.image_size, source=cam.source, pose_known=True,
+            K=cam.K,
+            R_world_from_cam=cam.R_world_from_cam,
+            center_world=cam.center_world,
+            image_size=cam.image_size,
+            source=cam.source,
+            pose_known=True,
             extra={"uncertainty": self.uncertainty()},
-        )  # fmt: skip
+        )
 
     def uncertainty(self) -> dict[str, Any]:
         """Standard deviations and 16–84 % intervals of each estimated quantity."""
@@ -111,13 +119,16 @@ class SelfCalibration:
             n_observations=self.n_observations,
             n_frames=self.n_frames,
             n_static_people=self.n_static,
-            stature_prior_m={"mean": self.stature_m, "sd": self.stature_sd_m,
-                             "mean_sd": STATURE_MEAN_SD_M},
+            stature_prior_m={
+                "mean": self.stature_m,
+                "sd": self.stature_sd_m,
+                "mean_sd": STATURE_MEAN_SD_M,
+            },
             rms_reprojection_px=_r(self.rms_px),
             inlier_fraction=_r(self.inlier_fraction),
             bootstrap_replicates=self.bootstrap,
             fallback_reason=None if self.ok else self.reason,
-        )  # fmt: skip
+        )
         out.update({k: v for k, v in self.extra.items() if k != "fit"})  # fit: not JSON
         return out
 

@@ -71,8 +71,12 @@ def self_calibrate(
     width = int(image_size[0])
     size = (int(image_size[0]), int(image_size[1]))
     frames = list(frames)
-    base = {"image_size": size, "stature_m": stature_m, "stature_sd_m": stature_sd_m,
-            "n_frames": len(frames)}  # fmt: skip
+    base = {
+        "image_size": size,
+        "stature_m": stature_m,
+        "stature_sd_m": stature_sd_m,
+        "n_frames": len(frames),
+    }
     obs, n_static = collapse_static(extract(frames))
     if obs.n_tracks < min_people or len(obs) < MIN_OBSERVATIONS:
         return SelfCalibration(
@@ -81,8 +85,11 @@ def self_calibrate(
                 f"too few usable people: {obs.n_tracks} people in {len(obs)} upright "
                 f"observations (need {min_people} people and {MIN_OBSERVATIONS} observations)"
             ),
-            n_people=obs.n_tracks, n_observations=len(obs), n_static=n_static, **base,
-        )  # fmt: skip
+            n_people=obs.n_tracks,
+            n_observations=len(obs),
+            n_static=n_static,
+            **base,
+        )
     rng = np.random.default_rng(seed)
     fit, used, motion = fit_people(obs, size, stature_m, stature_sd_m, rng)
     if fit is None or motion is None or used.n_tracks < min_people:
@@ -92,8 +99,11 @@ def self_calibrate(
                 f"too few usable people: {used.n_tracks} people stand on the ground in front "
                 f"of the camera (need {min_people})"
             ),
-            n_people=used.n_tracks, n_observations=len(used), n_static=n_static, **base,
-        )  # fmt: skip
+            n_people=used.n_tracks,
+            n_observations=len(used),
+            n_static=n_static,
+            **base,
+        )
     est = quantities(fit.focal_px, fit.height_m, fit.pitch_rad, fit.roll_rad, width)
     reps = [
         quantities(r.focal_px, r.height_m, r.pitch_rad, r.roll_rad, width)
@@ -177,9 +187,15 @@ def _bootstrap(
         idx = np.concatenate([members[t] for t in pick])
         track = np.concatenate([np.full(len(members[t]), k) for k, t in enumerate(pick)])
         sample = Observations(
-            uv=obs.uv[idx], sigma=obs.sigma[idx], ratio=obs.ratio[idx], mask=obs.mask[idx],
-            frame=obs.frame[idx], time_s=obs.time_s[idx], track=track, size_px=obs.size_px[idx],
-        )  # fmt: skip
+            uv=obs.uv[idx],
+            sigma=obs.sigma[idx],
+            ratio=obs.ratio[idx],
+            mask=obs.mask[idx],
+            frame=obs.frame[idx],
+            time_s=obs.time_s[idx],
+            track=track,
+            size_px=obs.size_px[idx],
+        )
         g = fit.x0[:4]
         x0 = np.concatenate([g, fit.ground[idx, 0], fit.ground[idx, 1], np.log(fit.stature[pick])])
         sub_motion = (motion[0][idx], motion[1][idx])

@@ -51,9 +51,13 @@ def simulated_crowd(
         np.array(math.pi / 2), np.array(math.radians(pitch_deg)), np.array(math.radians(roll_deg))
     )
     settings = SynthSettings(
-        steps=frames, fps=fps, real_fraction=0.0, min_valid_steps=1,
-        child_fraction=child_fraction, noise=noise or NoiseModel(),
-    )  # fmt: skip
+        steps=frames,
+        fps=fps,
+        real_fraction=0.0,
+        min_valid_steps=1,
+        child_fraction=child_fraction,
+        noise=noise or NoiseModel(),
+    )
     kps_all, heights = [], []
     for _ in range(50):
         if sum(len(k) for k in kps_all) >= n_people:
@@ -84,7 +88,10 @@ def simulated_crowd(
             people.append(Person(keypoints=k, bbox=np.r_[lo, hi], score=0.9))
         out.append((t / fps, people))
     camera = Camera(
-        K=K, R_world_from_cam=R, center_world=np.array([0.0, 0.0, height_m]),
-        image_size=(w, h), source="simulated",
-    )  # fmt: skip
+        K=K,
+        R_world_from_cam=R,
+        center_world=np.array([0.0, 0.0, height_m]),
+        image_size=(w, h),
+        source="simulated",
+    )
     return Crowd(frames=out, camera=camera, statures=statures, image_size=(w, h))

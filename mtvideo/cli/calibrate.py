@@ -100,8 +100,9 @@ def calibrate(
 
     from mtvideo.calibration import self_calibrate
 
-    sample, image, size = _people_sample(video, poses, pose, checkpoint, device, fps, start, end,
-                                         frames)  # fmt: skip
+    sample, image, size = _people_sample(
+        video, poses, pose, checkpoint, device, fps, start, end, frames
+    )
     result = self_calibrate(sample, size, stature_m=stature_m)
     console.print(_people_table(result))
     if not result.ok:
@@ -205,9 +206,13 @@ def _people_table(result):
     table = Table(title=title, title_justify="left")
     for col in ("quantity", "estimate", "± std", "68 % interval"):
         table.add_column(col, justify="left" if col == "quantity" else "right")
-    for key, name, digits in (("hfov_deg", "horizontal FOV (°)", 1), ("focal_px", "focal (px)", 0),
-                              ("height_m", "height (m)", 2), ("pitch_deg", "pitch down (°)", 1),
-                              ("roll_deg", "roll (°)", 1)):  # fmt: skip
+    for key, name, digits in (
+        ("hfov_deg", "horizontal FOV (°)", 1),
+        ("focal_px", "focal (px)", 0),
+        ("height_m", "height (m)", 2),
+        ("pitch_deg", "pitch down (°)", 1),
+        ("roll_deg", "roll (°)", 1),
+    ):
         value, std = _fmt(d.get(key), d.get(f"{key}_std"), digits)
         iv = d.get(f"{key}_68")
         interval = (
@@ -229,12 +234,14 @@ def _points_table(result):
     table = Table(title="calibration from ground points", title_justify="left")
     table.add_column("quantity")
     table.add_column("value", justify="right")
-    for name, value in (("focal (px)", f"{d['focal_px']:.1f} ({d['focal_source']})"),
-                        ("height (m)", f"{d['height_m']:.3f}"),
-                        ("pitch down (°)", f"{d['pitch_deg']:.2f}"),
-                        ("roll (°)", f"{d['roll_deg']:.2f}"),
-                        ("reprojection RMS (px)", f"{d['reprojection_rms_px']:.2f}"),
-                        ("reprojection max (px)", f"{d['reprojection_max_px']:.2f}")):  # fmt: skip
+    for name, value in (
+        ("focal (px)", f"{d['focal_px']:.1f} ({d['focal_source']})"),
+        ("height (m)", f"{d['height_m']:.3f}"),
+        ("pitch down (°)", f"{d['pitch_deg']:.2f}"),
+        ("roll (°)", f"{d['roll_deg']:.2f}"),
+        ("reprojection RMS (px)", f"{d['reprojection_rms_px']:.2f}"),
+        ("reprojection max (px)", f"{d['reprojection_max_px']:.2f}"),
+    ):
         table.add_row(name, value)
     table.caption = f"{d['n_points']} ground points"
     return table
