@@ -22,9 +22,11 @@ Four parts, each printing a table:
   <= 1.20 with it). Ultralytics' trackers need the ``lap`` package, which mtvideo does not depend
   on: ``pip install lap`` (the script says so when it is missing).
 * **fps25**: the clip's frames (``--frames25``, all 150) re-timed to 25 fps (same frames, one
-  every 1/25 s, written with PyAV to a temporary MP4), processed with ``--no-video`` at the
-  default analysis rate and with ``--analysis-fps 0`` (every frame), alternating; prints the
-  speed-up (target: >= 3), or "analysis-fps: not available" when ``process`` lacks the option.
+  every 1/25 s, written with PyAV to a temporary MP4; ``--repeat25 N`` plays them N times back to
+  back for a longer clip), processed with ``--no-video`` at the default analysis rate and with
+  ``--analysis-fps 0`` (every frame), alternating; prints the speed-up (target: >= 3), or
+  "analysis-fps: not available" when ``process`` lacks the option. Start-up (about 7 s of CPU)
+  is paid by both, so the speed-up grows with the clip's length towards 25 / the analysis rate.
 * **batch**: the YOLO backend's :meth:`batch` on ``--batch-frames`` frames at batch 1, 2 and 4:
   CPU and wall time per frame, and the largest keypoint difference from batch 1.
 
@@ -68,30 +70,36 @@ print(frames)
 """
 
 
-def write_clip(src: Path, dst: Path, frames: int | None, fps: float | None = None) -> int:
-    """Copy the first ``frames`` frames of ``src`` to an H.264 MP4 timed at ``fps`` (default: the
-    source's), nearly losslessly (CRF 12), so every contender decodes the same pixels. Returns
-    the number of frames written."""
+def write_clip(
+    src: Path, dst: Path, frames: int | None, fps: float | None = None, repeat: int = 1
+) -> int:
+    """Copy the first ``frames`` frames of ``src`` (``repeat`` times back to back) to an H.264 MP4
+    timed at ``fps`` (default: the source's), nearly losslessly (CRF 12), so every contender
+    decodes the same pixels. Returns the number of frames written."""
     import av
 
     from mtvideo.video import open_video
 
     written = 0
-    with open_video(src) as reader, av.open(str(dst), mode="w") as out:
-        rate = Fraction(fps or reader.fps).limit_denominator(1001)
-        stream = out.add_stream("libx264", rate=rate)
-        stream.width, stream.height = reader.size
-        stream.pix_fmt = "yuv420p"
-        stream.options = {"crf": "12", "preset": "veryfast"}
-        stream.codec_context.time_base = 1 / rate
-        for frame in reader:
-            if frames is not None and written >= frames:
-                break
-            video_frame = av.VideoFrame.from_ndarray(frame.image, format="rgb24")
-            video_frame.pts = written  # one tick of 1/fps per frame
-            video_frame.time_base = 1 / rate
-            out.mux(stream.encode(video_frame))
-            written += 1
+    with av.open(str(dst), mode="w") as out:
+        stream = None
+        for _ in range(max(repeat, 1)):
+            with open_video(src) as reader:
+                if stream is None:
+                    rate = Fraction(fps or reader.fps).limit_denominator(1001)
+                    stream = out.add_stream("libx264", rate=rate)
+                    stream.width, stream.height = reader.size
+                    stream.pix_fmt = "yuv420p"
+                    stream.options = {"crf": "12", "preset": "veryfast"}
+                    stream.codec_context.time_base = 1 / rate
+                for index, frame in enumerate(reader):
+                    if frames is not None and index >= frames:
+                        break
+                    video_frame = av.VideoFrame.from_ndarray(frame.image, format="rgb24")
+                    video_frame.pts = written  # one tick of 1/fps per frame
+                    video_frame.time_base = 1 / rate
+                    out.mux(stream.encode(video_frame))
+                    written += 1
         out.mux(stream.encode(None))
     return written
 
@@ -192,9 +200,15 @@ def stages_part(args: argparse.Namespace, console) -> None:
     from rich.table import Table
 
     from mtvideo.pipeline import Models, ProcessSettings, process_video
+    from mtvideo.pipeline.settings import CameraSettings, PoseSettings
     from mtvideo.video import open_video
 
-    settings = ProcessSettings(pose=args.pose, camera=args.camera, end_s=args.end, device="cpu")
+    settings = ProcessSettings(
+        pose=PoseSettings(backend=args.pose),
+        camera=CameraSettings(file=args.camera),
+        end_s=args.end,
+        device="cpu",
+    )
     models = Models.load(settings)
     estimator = models.pose.estimator
 
@@ -275,7 +289,7 @@ def ultralytics_part(args: argparse.Namespace, console, tmp: Path) -> None:
 
 def fps25_part(args: argparse.Namespace, console, tmp: Path) -> None:
     clip = tmp / f"{args.video.stem}.25fps.mp4"
-    n = write_clip(args.video, clip, args.frames25, 25.0)
+    n = write_clip(args.video, clip, args.frames25, 25.0, repeat=args.repeat25)
     if not has_option("--analysis-fps"):
         console.print(f"analysis-fps: not available (mtvideo process has no --analysis-fps; "
                       f"{n} frames at 25 fps not timed)")  # fmt: skip
@@ -363,6 +377,9 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=2, help="alternating runs of each")
     parser.add_argument("--frames", type=int, default=40, help="ultralytics: frames compared")
     parser.add_argument("--frames25", type=int, default=150, help="fps25: frames re-timed")
+    parser.add_argument(
+        "--repeat25", type=int, default=1, help="fps25: the frames this many times back to back"
+    )
     parser.add_argument("--imgsz", type=int, default=1280, help="YOLO inference size")
     parser.add_argument("--batch-frames", type=int, default=16, help="batch: frames timed")
     parser.add_argument("--only", default=",".join(PARTS), help=f"parts: {','.join(PARTS)}")
