@@ -19,6 +19,7 @@ from typer.testing import CliRunner
 from mtvideo.batch import discover, run_batch
 from mtvideo.cli import app
 from mtvideo.pipeline import ProcessSettings
+from mtvideo.pipeline.settings import PoseSettings
 
 runner = CliRunner()
 WINDOW = ["--end", "1.0", "--pose", "yolo"]
@@ -168,7 +169,7 @@ def test_killed_worker_then_resume(tree, tmp_path):
 def test_dask_executor_matches_local(tree, tmp_path, batch_run):
     distributed = pytest.importorskip("distributed")
     local_out, _ = batch_run
-    settings = ProcessSettings(pose="yolo", end_s=1.0)
+    settings = ProcessSettings(pose=PoseSettings(backend="yolo"), end_s=1.0)
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster:  # fmt: skip
         result = run_batch([tree], tmp_path, settings, executor="dask",

@@ -127,6 +127,12 @@ def test_toy_sink_tracker_and_pose_backend(tmp_path, registered, example_clip, e
         str(out),
     ]
     from mtvideo.pipeline import ProcessSettings, process_video
+    from mtvideo.pipeline.settings import (
+        CameraSettings,
+        OutputSettings,
+        PoseSettings,
+        TrackerSettings,
+    )
 
     result = runner.invoke(app, args, catch_exceptions=False)
     assert result.exit_code == 0, result.output
@@ -144,12 +150,11 @@ def test_toy_sink_tracker_and_pose_backend(tmp_path, registered, example_clip, e
     iou = process_video(
         example_clip,
         ProcessSettings(
-            output_dir=tmp_path / "iou",
-            camera=example_camera,
+            output=OutputSettings(dir=tmp_path / "iou", video=False),
+            camera=CameraSettings(file=example_camera),
+            pose=PoseSettings(backend="standing"),
+            tracker=TrackerSettings(name="iou"),
             end_s=2.0,
-            pose="standing",
-            video=False,
-            tracker="iou",
         ),
     )
     assert iou.summary["tracker"] == {"name": "iou"}

@@ -18,6 +18,7 @@ from typer.testing import CliRunner
 from mtvideo.cli import app
 from mtvideo.io_utils import remove_leftovers, temp_beside
 from mtvideo.pipeline import ProcessSettings, process_video
+from mtvideo.pipeline.settings import CameraSettings, OutputSettings, PoseSettings
 
 runner = CliRunner()
 
@@ -29,8 +30,16 @@ def _files(folder: Path) -> dict[str, bytes]:
 @pytest.fixture()
 def settings(tmp_path, short_poses, example_camera) -> ProcessSettings:
     return ProcessSettings(
-        output_dir=tmp_path / "out", poses_file=short_poses, camera=example_camera, end_s=3.0
+        output=OutputSettings(dir=tmp_path / "out"),
+        pose=PoseSettings(poses_file=short_poses),
+        camera=CameraSettings(file=example_camera),
+        end_s=3.0,
     )
+
+
+def _other_threshold(settings: ProcessSettings) -> ProcessSettings:
+    """The same run with another detection threshold: the outputs would differ."""
+    return replace(settings, tracker=replace(settings.tracker, det_thresh=0.4))
 
 
 def _fail_at(n: int, exc: type[BaseException] = RuntimeError):
@@ -67,7 +76,7 @@ def test_failure_anywhere_leaves_the_earlier_set_untouched(
     settings, monkeypatch, stage, example_clip
 ):
     first = process_video(example_clip, settings)
-    out = settings.output_dir
+    out = settings.output.dir
     assert sorted(first.outputs) == sorted(
         ["csv", "parquet", "people_csv", "people_parquet", "video", "bev", "summary", "manifest"]
     )
@@ -84,7 +93,7 @@ def test_failure_anywhere_leaves_the_earlier_set_untouched(
         owner = getattr(importlib.import_module(mod), cls)
     monkeypatch.setattr(owner, attr, _fail_at(n)(getattr(owner, attr)))
     with pytest.raises(RuntimeError, match="injected failure"):
-        process_video(example_clip, replace(settings, det_thresh=0.4))
+        process_video(example_clip, _other_threshold(settings))
     assert _files(out) == before  # same files, same bytes, no temporary file left
 
 
@@ -92,7 +101,7 @@ def test_decode_failure_leaves_the_earlier_set_untouched(settings, monkeypatch, 
     from mtvideo.video.reader import VideoReader
 
     process_video(example_clip, settings)
-    before = _files(settings.output_dir)
+    before = _files(settings.output.dir)
     original = VideoReader.__iter__
 
     def broken(self):
@@ -103,17 +112,18 @@ def test_decode_failure_leaves_the_earlier_set_untouched(settings, monkeypatch, 
 
     monkeypatch.setattr(VideoReader, "__iter__", broken)
     with pytest.raises(OSError, match="injected decode failure"):
-        process_video(example_clip, replace(settings, det_thresh=0.4))
-    assert _files(settings.output_dir) == before
+        process_video(example_clip, _other_threshold(settings))
+    assert _files(settings.output.dir) == before
 
 
 def test_rerun_replaces_the_set_whole(settings, example_clip):
     """A re-run with other formats removes what it does not write; the people table agrees
     with the per-frame table."""
     process_video(example_clip, settings)
-    out = settings.output_dir
+    out = settings.output.dir
     assert (out / "campus_walk.tracks.parquet").is_file()
-    again = process_video(example_clip, replace(settings, formats=("csv",), video=False))
+    output = replace(settings.output, formats=("csv",), video=False)
+    again = process_video(example_clip, replace(settings, output=output))
     names = {p.name for p in out.iterdir()}
     assert names == {p.name for p in again.outputs.values()}
     assert "campus_walk.tracks.parquet" not in names and "campus_walk.annotated.mp4" not in names
@@ -210,7 +220,9 @@ def test_partial_poses_file_is_reported(tmp_path, short_poses, example_clip, cap
     partial = tmp_path / "partial.jsonl"
     partial.write_text("\n".join(lines[:10]) + "\n")
     settings = ProcessSettings(
-        output_dir=tmp_path / "out", poses_file=partial, end_s=3.0, video=False
+        output=OutputSettings(dir=tmp_path / "out", video=False),
+        pose=PoseSettings(poses_file=partial),
+        end_s=3.0,
     )
     with caplog.at_level("WARNING"):
         result = process_video(example_clip, settings)

@@ -42,7 +42,7 @@ def test_tracker_options_reach_the_tracker(tmp_path, example_clip, short_poses):
     assert result.exit_code == 0, result.output
     summary = json.loads((out / "campus_walk.summary.json").read_text())
     assert summary["tracker"]["min_hits"] == 1 and summary["tracker"]["iou_threshold"] == 0.2
-    assert summary["settings"]["tracker_options"] == {"min_hits": 1, "iou_threshold": 0.2}
+    assert summary["settings"]["tracker"]["options"] == {"min_hits": 1, "iou_threshold": 0.2}
 
 
 def test_wrong_tracker_options_are_one_line(tmp_path, example_clip, short_poses):
@@ -59,3 +59,30 @@ def test_wrong_tracker_options_are_one_line(tmp_path, example_clip, short_poses)
         errors = [ln for ln in result.stderr.splitlines() if ln.startswith("error")]
         assert len(errors) == 1 and needle in errors[0], (option, result.stderr)
         assert "Traceback" not in result.output
+
+
+def test_rule_predictors_replace_the_model(tmp_path, example_clip, short_poses):
+    """--predictor cv: every prediction is a straight line of equal 0.5 s steps; kalman: not
+    (it smooths the observed velocity), and both differ from the model's."""
+    import numpy as np
+    import pandas as pd
+
+    preds = {}
+    for kind in ("mt", "cv", "kalman"):
+        out = tmp_path / kind
+        result = runner.invoke(
+            app, _args(example_clip, short_poses, out, "--predictor", kind), catch_exceptions=False
+        )
+        assert result.exit_code == 0, result.output
+        rows = pd.read_csv(out / "campus_walk.tracks.csv")
+        rows = rows[rows["predicted"] == 1]
+        cols = [f"pred{k}_{a}_m" for k in range(1, 7) for a in "xy"]
+        preds[kind] = rows[cols].to_numpy().reshape(-1, 6, 2)
+        summary = json.loads((out / "campus_walk.summary.json").read_text())
+        assert summary["settings"]["model"]["predictor"] == kind
+    steps = np.diff(preds["cv"], axis=1)
+    assert len(steps) > 10 and np.allclose(steps, steps[:, :1], atol=1e-3)
+    kalman_steps = np.diff(preds["kalman"], axis=1)
+    assert np.allclose(kalman_steps, kalman_steps[:, :1], atol=1e-3)  # open-loop: straight too
+    assert not np.allclose(preds["kalman"], preds["cv"], atol=0.05)
+    assert not np.allclose(preds["mt"], preds["cv"], atol=0.05)

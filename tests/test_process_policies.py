@@ -140,8 +140,8 @@ def fusion_runs(tmp_path_factory, example_clip, example_camera, gt_file):
 
 def test_no_ground_fusion_changes_only_the_position_columns(fusion_runs):
     (fused, s_fused), (plain, s_plain) = fusion_runs
-    assert s_fused["settings"]["ground_fusion"] is True
-    assert s_plain["settings"]["ground_fusion"] is False
+    assert s_fused["settings"]["model"]["ground_fusion"] is True
+    assert s_plain["settings"]["model"]["ground_fusion"] is False
     assert list(fused.columns) == list(plain.columns)
     keypoints = [c for c, _ in KEYPOINT_COLUMNS]
     assert len(keypoints) == 51 and set(keypoints) <= set(fused.columns)

@@ -13,7 +13,7 @@ from typer.testing import CliRunner
 from mtvideo.camera import Camera
 from mtvideo.cli import app
 from mtvideo.errors import InputError
-from mtvideo.pipeline.settings import ProcessSettings
+from mtvideo.pipeline.settings import CameraSettings, ProcessSettings
 
 runner = CliRunner()
 
@@ -87,7 +87,7 @@ def test_batch_refuses_bad_jobs_before_discovery(example_clip, tmp_path):
 
 def test_python_api_refuses_what_the_cli_refuses():
     with pytest.raises(InputError, match="--height must be > 0"):
-        ProcessSettings(camera_height_m=-1.0)
+        ProcessSettings(camera=CameraSettings(height_m=-1.0))
     with pytest.raises(InputError, match="--start must be a finite number"):
         ProcessSettings(start_s=float("nan"))
     with pytest.raises(InputError, match="--height must be > 0"):
@@ -101,7 +101,7 @@ def test_python_api_refuses_what_the_cli_refuses():
 def test_height_is_not_checked_when_a_camera_file_gives_it(tmp_path):
     cam = tmp_path / "cam.json"
     cam.write_text(json.dumps({"K": K, "height_m": 3.0}))
-    assert ProcessSettings(camera=cam, camera_height_m=-1.0).camera == cam
+    assert CameraSettings(file=cam, height_m=-1.0).file == cam
 
 
 # -- camera files ---------------------------------------------------------------------------

@@ -37,21 +37,16 @@ class JobResult:
 
 
 def settings_for(settings_dict: dict, out_dir: Path):
+    """The batch's settings (as ``ProcessSettings.as_dict`` sent them) for one output folder."""
     from mtvideo.pipeline.settings import ProcessSettings
 
-    values = dict(settings_dict)
-    for key in ("camera", "model", "poses_file"):
-        if values.get(key) is not None:
-            values[key] = Path(values[key])
-    values["formats"] = tuple(values["formats"])
-    values["output_dir"] = out_dir
-    return ProcessSettings(**values)
+    return ProcessSettings.from_dict(settings_dict).with_output_dir(out_dir)
 
 
 def _models(settings) -> object:
     from mtvideo.pipeline import Models
 
-    key = repr(sorted((k, str(v)) for k, v in settings.as_dict().items() if k != "output_dir"))
+    key = repr(settings.with_output_dir(None).as_dict())
     if key not in _MODELS:
         _MODELS.clear()
         _MODELS[key] = Models.load(settings)

@@ -28,17 +28,17 @@ def versions_for(settings: ProcessSettings) -> dict:
     """Versions that make outputs differ: mtvideo, the MonoTransmotion weights, the pose backend."""
     from mtvideo.paths import PACKAGE_WEIGHTS
 
-    model = settings.model
+    model = settings.model.checkpoint
     if model is None:
         shipped = sorted(PACKAGE_WEIGHTS.glob("*.pt")) if PACKAGE_WEIGHTS.is_dir() else []
         model = shipped[0] if shipped else None
     model_sha = file_digest(Path(model)) if model is not None and Path(model).is_file() else None
-    return {"mtvideo": __version__, "model_sha256": model_sha, "pose": settings.pose}
+    return {"mtvideo": __version__, "model_sha256": model_sha, "pose": settings.pose.backend}
 
 
 def settings_hash(settings: dict) -> str:
     """Hash of the settings that change the outputs (``ProcessSettings.manifest_dict``)."""
-    relevant = {k: v for k, v in settings.items() if k not in ("output_dir", "extra")}
+    relevant = {k: v for k, v in settings.items() if k != "extra"}
     return hashlib.sha256(json.dumps(relevant, sort_keys=True, default=str).encode()).hexdigest()
 
 

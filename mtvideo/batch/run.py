@@ -6,7 +6,7 @@ import logging
 import os
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from mtvideo.batch.discover import VideoJob, discover
@@ -83,7 +83,7 @@ def run_batch(
     todo: list[int] = []
     for i, job in enumerate(found):
         out_dir = out_root / job.rel.parent
-        summary = output_paths(job.path, replace(settings, output_dir=out_dir))["summary"]
+        summary = output_paths(job.path, settings.with_output_dir(out_dir))["summary"]
         if force:
             complete, why = False, "forced"
         else:

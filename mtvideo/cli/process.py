@@ -11,7 +11,14 @@ from rich.table import Table
 
 from mtvideo.cli.console import console, err_console, progress_bar
 from mtvideo.errors import InputError, MtvideoError
-from mtvideo.pipeline.settings import ProcessSettings
+from mtvideo.pipeline.settings import (
+    CameraSettings,
+    ModelSettings,
+    OutputSettings,
+    PoseSettings,
+    ProcessSettings,
+    TrackerSettings,
+)
 
 _D = ProcessSettings()  # the single source of defaults
 
@@ -22,53 +29,63 @@ def process(
     ],
     output: Annotated[
         Path | None, typer.Option("--output", "-o", help="Output folder (default: beside input).")
-    ] = _D.output_dir,
-    pose: Annotated[str, typer.Option(help="Pose backend: auto, openpifpaf or yolo.")] = _D.pose,
+    ] = _D.output.dir,
+    pose: Annotated[
+        str, typer.Option(help="Pose backend: auto, openpifpaf or yolo.")
+    ] = _D.pose.backend,
     checkpoint: Annotated[
         str | None, typer.Option(help="OpenPifpaf checkpoint name/path or YOLO weights path.")
-    ] = _D.pose_checkpoint,
-    imgsz: Annotated[int | None, typer.Option(help="YOLO inference size.")] = _D.pose_imgsz,
+    ] = _D.pose.checkpoint,
+    imgsz: Annotated[int | None, typer.Option(help="YOLO inference size.")] = _D.pose.imgsz,
     poses: Annotated[
         Path | None, typer.Option(help="Use precomputed poses (OpenPifpaf JSON / JSON lines).")
-    ] = _D.poses_file,
+    ] = _D.pose.poses_file,
     camera: Annotated[
         Path | None, typer.Option(help="Camera JSON (K, dist, pose); see the README.")
-    ] = _D.camera,
+    ] = _D.camera.file,
     hfov: Annotated[
         float, typer.Option(help="Horizontal FOV (deg) assumed without --camera.")
-    ] = _D.hfov_deg,
+    ] = _D.camera.hfov_deg,
     height: Annotated[
         float, typer.Option(help="Camera height (m) assumed without --camera.")
-    ] = _D.camera_height_m,
+    ] = _D.camera.height_m,
     fps: Annotated[float | None, typer.Option(help="Override the video's frame rate.")] = _D.fps,
     start: Annotated[float | None, typer.Option(help="Start time (s).")] = _D.start_s,
     end: Annotated[float | None, typer.Option(help="End time (s).")] = _D.end_s,
     device: Annotated[str, typer.Option(help="cpu, cuda or auto.")] = _D.device,
     fmt: Annotated[
         str, typer.Option("--format", help="Trajectory tables: csv, parquet or csv,parquet.")
-    ] = ",".join(_D.formats),
-    video: Annotated[bool, typer.Option("--video/--no-video", help="Annotated MP4.")] = _D.video,
+    ] = ",".join(_D.output.formats),
+    video: Annotated[
+        bool, typer.Option("--video/--no-video", help="Annotated MP4.")
+    ] = _D.output.video,
     keypoints: Annotated[
         bool, typer.Option("--keypoints", help="Add the 51 keypoint columns to the CSV.")
-    ] = _D.keypoints,
+    ] = _D.output.keypoints,
     model: Annotated[
         Path | None, typer.Option(help="MonoTransmotion checkpoint (default: shipped).")
-    ] = _D.model,
+    ] = _D.model.checkpoint,
     det_thresh: Annotated[
         float, typer.Option(help="Tracker detection-score threshold.")
-    ] = _D.det_thresh,
+    ] = _D.tracker.det_thresh,
     appearance: Annotated[
         bool, typer.Option(help="Tracker appearance cue (colour descriptor).")
-    ] = _D.appearance,
+    ] = _D.tracker.appearance,
     cmc: Annotated[
         bool, typer.Option(help="Camera-motion compensation (moving cameras).")
-    ] = _D.cmc,
+    ] = _D.tracker.cmc,
+    predictor: Annotated[
+        str,
+        typer.Option(
+            help="Trajectory predictor: mt (the model), cv (constant velocity) or kalman."
+        ),
+    ] = _D.model.predictor,
     ground_fusion: Annotated[
         bool,
         typer.Option(
             help="Fuse the learned distance with the feet on the ground (needs --camera)."
         ),
-    ] = _D.ground_fusion,
+    ] = _D.model.ground_fusion,
     tracker_option: Annotated[
         list[str] | None,
         typer.Option(
@@ -81,21 +98,21 @@ def process(
         typer.Option(
             help="Offline: output a confirmed track's frames from its birth, not its confirmation."
         ),
-    ] = _D.complete_tracks,
+    ] = _D.tracker.complete_tracks,
     interpolate_gap: Annotated[
         float,
         typer.Option(help="Offline: bridge a track's gaps up to this long, in seconds (0: off)."),
-    ] = _D.interpolate_gap_s,
+    ] = _D.tracker.interpolate_gap_s,
     self_calibration: Annotated[
         bool,
         typer.Option(
             help="Without --camera, estimate the camera from the people in the video "
             "(--no-self-calibration: the level default camera of --hfov and --height)."
         ),
-    ] = _D.self_calibration,
+    ] = _D.camera.self_calibration,
     stature_m: Annotated[
         float, typer.Option(help="Mean stature of the people, for self-calibration (m).")
-    ] = _D.stature_m,
+    ] = _D.camera.stature_m,
     analysis_fps: Annotated[
         float,
         typer.Option(
@@ -105,7 +122,7 @@ def process(
     kp_threshold: Annotated[
         float | None,
         typer.Option(help="Keypoint confidence the model needs (default: the pose backend's)."),
-    ] = _D.keypoint_threshold,
+    ] = _D.pose.keypoint_threshold,
     jobs: Annotated[
         int | None, typer.Option(help="Parallel workers for folders (default: one per core).")
     ] = None,
@@ -126,33 +143,37 @@ def process(
 
     check_jobs(jobs)
     settings = ProcessSettings(
-        output_dir=output,
-        pose=pose,
-        pose_checkpoint=checkpoint,
-        pose_imgsz=imgsz,
-        poses_file=poses,
+        pose=PoseSettings(
+            backend=pose,
+            checkpoint=checkpoint,
+            imgsz=imgsz,
+            poses_file=poses,
+            keypoint_threshold=kp_threshold,
+        ),
+        tracker=TrackerSettings(
+            det_thresh=det_thresh,
+            appearance=appearance,
+            cmc=cmc,
+            options=_tracker_options(tracker_option or []),
+            complete_tracks=complete_tracks,
+            interpolate_gap_s=interpolate_gap,
+        ),
+        camera=CameraSettings(
+            file=camera,
+            self_calibration=self_calibration,
+            stature_m=stature_m,
+            hfov_deg=hfov,
+            height_m=height,
+        ),
+        model=ModelSettings(checkpoint=model, ground_fusion=ground_fusion, predictor=predictor),
+        output=OutputSettings(
+            dir=output, formats=tuple(fmt.split(",")), video=video, keypoints=keypoints
+        ),
         device=device,
-        camera=camera,
-        hfov_deg=hfov,
-        camera_height_m=height,
         fps=fps,
         start_s=start,
         end_s=end,
-        formats=tuple(fmt.split(",")),
-        video=video,
-        keypoints=keypoints,
-        model=model,
-        det_thresh=det_thresh,
-        appearance=appearance,
-        cmc=cmc,
-        ground_fusion=ground_fusion,
-        tracker_options=_tracker_options(tracker_option or []),
-        complete_tracks=complete_tracks,
-        interpolate_gap_s=interpolate_gap,
-        self_calibration=self_calibration,
-        stature_m=stature_m,
         analysis_fps=analysis_fps,
-        keypoint_threshold=kp_threshold,
     )
     single = (
         len(videos) == 1

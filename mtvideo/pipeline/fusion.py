@@ -15,6 +15,8 @@ network's position. Measured in docs/evaluation.md.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from mtvideo.camera import Camera, meet_plane, pixel_rays
@@ -127,11 +129,36 @@ BOX_WEIGHT = 0.5
 LAPLACE_B_PER_STD = 0.6745 / np.log(2.0)
 
 
+#: the shipped localizer's b is overconfident for the ground position: this factor makes half of
+#: its BEV errors on KITTI train.json (through the 0.15 keypoint rule) lie within b ln 2 (fitted
+#: there: median(e / b) / ln 2 = 1.35); on the example clip it gives coverage 0.486 (from 0.337).
+#: Refit after retraining the localizer (tests/test_fusion_ground.py checks it).
+NET_B_SCALE = 1.35
+
+
+@dataclass(frozen=True)
+class FeetModel:
+    """How the feet place a person on the ground, and how much that is trusted against the
+    network: the constants above, as one settings group (``ModelSettings.feet``)."""
+
+    ankle_height_m: float = ANKLE_HEIGHT_M
+    box_weight: float = BOX_WEIGHT
+    feet_err_frac: float = FEET_ERR_FRAC
+    contact_std_m: float = CONTACT_STD_M
+    box_edge_margin_px: float = BOX_EDGE_MARGIN_PX
+    net_b_scale: float = NET_B_SCALE
+
+
+#: the constants as fitted, the default of every caller
+DEFAULT_FEET = FeetModel()
+
+
 def ground_position(
     camera: Camera,
     keypoints_px_undistorted: np.ndarray,
     boxes_px: np.ndarray,
     pose_std_deg: float = 0.0,
+    feet: FeetModel = DEFAULT_FEET,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Each person's ground position from where the feet are seen, its uncertainty, usability.
 
@@ -162,36 +189,30 @@ def ground_position(
     if n == 0:
         return xy, sigma, np.zeros(0, bool)
     ankle_uv, ankle_seen = ankle_midpoint(kps)
-    ankle_xy, ankle_hit = camera.meet_plane(camera.rays_world(ankle_uv), ANKLE_HEIGHT_M)
+    ankle_xy, ankle_hit = camera.meet_plane(camera.rays_world(ankle_uv), feet.ankle_height_m)
     bottom = np.c_[0.5 * (boxes[:, 0] + boxes[:, 2]), boxes[:, 3]]
     box_xy, box_hit = camera.ground_point(bottom)
     not_cut = np.isfinite(boxes).all(axis=1)
     if camera.image_size is not None:
-        not_cut &= boxes[:, 3] < camera.image_size[1] - BOX_EDGE_MARGIN_PX
+        not_cut &= boxes[:, 3] < camera.image_size[1] - feet.box_edge_margin_px
     usable = ankle_seen & ankle_hit & box_hit & not_cut
     if not usable.any():
         return xy, sigma, usable
-    xy[usable] = (1.0 - BOX_WEIGHT) * ankle_xy[usable] + BOX_WEIGHT * box_xy[usable]
+    w = feet.box_weight
+    xy[usable] = (1.0 - w) * ankle_xy[usable] + w * box_xy[usable]
     # along-ray error per pixel of vertical error: (d² + H²) / (f H) at ground distance d
     height_px = np.maximum(boxes[usable, 3] - boxes[usable, 1], 1.0)
-    err_px = np.maximum(FEET_ERR_FRAC * height_px, ANKLE_ERR_MIN_PX)
+    err_px = np.maximum(feet.feet_err_frac * height_px, ANKLE_ERR_MIN_PX)
     H = camera.center_world[2]
     d = np.linalg.norm(xy[usable] - camera.center_world[:2], axis=1)
     f = 0.5 * (camera.K[0, 0] + camera.K[1, 1])
     # elevation error of the ray (rad): the two cues' pixel errors taken as independent, so
     # their weighted mean has sqrt(w_a² + w_b²) of one cue's; a tilt error moves both alike
-    mix = np.hypot(1.0 - BOX_WEIGHT, BOX_WEIGHT)
+    mix = np.hypot(1.0 - w, w)
     angle = np.hypot(mix * err_px / f, np.radians(pose_std_deg))
-    std = np.hypot(angle * (d**2 + H**2) / H, CONTACT_STD_M)
+    std = np.hypot(angle * (d**2 + H**2) / H, feet.contact_std_m)
     sigma[usable] = LAPLACE_B_PER_STD * std
     return xy, sigma, usable
-
-
-#: the shipped localizer's b is overconfident for the ground position: this factor makes half of
-#: its BEV errors on KITTI train.json (through the 0.15 keypoint rule) lie within b ln 2 (fitted
-#: there: median(e / b) / ln 2 = 1.35); on the example clip it gives coverage 0.486 (from 0.337).
-#: Refit after retraining the localizer (tests/test_fusion_ground.py checks it).
-NET_B_SCALE = 1.35
 
 
 def fuse_ground(

@@ -12,12 +12,13 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
 from mtvideo.camera import Camera
-from mtvideo.pipeline.fusion import fuse_ground, ground_position
+from mtvideo.pipeline.fusion import DEFAULT_FEET, FeetModel, fuse_ground, ground_position
 from mtvideo.pipeline.history import TrackHistory
 
 #: the body height taken where the model's box height is unknown (m), for the distance to the
@@ -57,6 +58,25 @@ class GroundHistory:
         self._h.forget_stale(now_s)
 
 
+def rule_predictor(kind: str, mt: Any) -> Callable[[np.ndarray], np.ndarray]:
+    """Constant velocity or the Kalman baseline (:mod:`mtvideo.model.baselines`) with the model's
+    time base: world positions (N, obs, 2) → (N, pred, 2)."""
+    import torch
+
+    from mtvideo.model.baselines import ConstantVelocity, KalmanPredictor, RuleConfig
+
+    config = RuleConfig(obs_len=int(mt.obs_len), pred_len=int(mt.pred_len), dt=float(mt.step_s))
+    module = {"cv": ConstantVelocity, "kalman": KalmanPredictor}[kind](config)
+
+    def predict(obs: np.ndarray) -> np.ndarray:
+        t = torch.as_tensor(np.asarray(obs, np.float64))
+        anchor = t[:, -1:]
+        with torch.no_grad():
+            return (module(t - anchor) + anchor).numpy()
+
+    return predict
+
+
 class TrajectoryStage:
     """Windows of keypoints → ground positions, uncertainties, motion and predictions.
 
@@ -75,6 +95,8 @@ class TrajectoryStage:
         ground_fusion: bool,
         positions: GroundHistory,
         pose_std_deg: float = 0.0,
+        feet: FeetModel = DEFAULT_FEET,
+        predictor: str = "mt",
     ) -> None:
         self.mt = mt
         self.camera = camera
@@ -85,6 +107,8 @@ class TrajectoryStage:
         self.step_s = float(mt.step_s)
         self.positions = positions
         self.pose_std_deg = pose_std_deg
+        self.feet = feet
+        self.predict = mt.predict if predictor == "mt" else rule_predictor(predictor, mt)
 
     def __call__(
         self,
@@ -125,8 +149,10 @@ class TrajectoryStage:
         if not self.fuse:
             return world[:, :2], b, r
         current = windows[idx, last]
-        geo, geo_b, usable = ground_position(self.camera, current, boxes, self.pose_std_deg)
-        xy, b = fuse_ground(geo, geo_b, usable, world[:, :2], b)
+        geo, geo_b, usable = ground_position(
+            self.camera, current, boxes, self.pose_std_deg, self.feet
+        )
+        xy, b = fuse_ground(geo, geo_b, usable, world[:, :2], b, self.feet.net_b_scale)
         height = np.nan_to_num(
             loc.box_size_m[idx, last, 0].astype(np.float64), nan=FALLBACK_BODY_HEIGHT_M
         )
@@ -153,7 +179,7 @@ class TrajectoryStage:
         if not full.any():
             return pred, closest_m, closest_s
         obs = steps[full][:, -self.obs_steps :].astype(np.float32)
-        pred[full] = self.mt.predict(obs)
+        pred[full] = self.predict(obs)
         gap = np.linalg.norm(pred[full] - self.camera.center_world[:2], axis=-1)  # (F, P)
         k = np.nanargmin(np.where(np.isfinite(gap), gap, np.inf), axis=1)
         closest_m[full] = gap[np.arange(len(k)), k]

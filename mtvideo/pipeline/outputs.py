@@ -23,7 +23,8 @@ from mtvideo.video.frame import Frame
 
 
 def output_folder(video: Path, settings: ProcessSettings) -> Path:
-    return settings.output_dir if settings.output_dir is not None else Path(video).parent
+    folder = settings.output.dir
+    return folder if folder is not None else Path(video).parent
 
 
 def output_paths(video: str | Path, settings: ProcessSettings) -> dict[str, Path]:

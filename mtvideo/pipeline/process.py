@@ -51,16 +51,19 @@ class Models:
         from mtvideo.model import load_model
         from mtvideo.pose.base import resolve_device
 
-        mt = load_model(settings.model, device=str(resolve_device(settings.device)))
+        mt = load_model(settings.model.checkpoint, device=str(resolve_device(settings.device)))
         pose = None
-        if settings.poses_file is None:
+        if settings.pose.poses_file is None:
             from mtvideo.pose.select import select_estimator
 
-            opts = {} if settings.pose_imgsz is None else {"imgsz": settings.pose_imgsz}
+            opts = {} if settings.pose.imgsz is None else {"imgsz": settings.pose.imgsz}
             pose = select_estimator(
-                settings.pose, device=settings.device, checkpoint=settings.pose_checkpoint, **opts
+                settings.pose.backend,
+                device=settings.device,
+                checkpoint=settings.pose.checkpoint,
+                **opts,
             )
-        source = "shipped" if settings.model is None else str(settings.model)
+        source = "shipped" if settings.model.checkpoint is None else str(settings.model.checkpoint)
         return cls(mt=mt, pose=pose, mt_source=source)
 
 
@@ -123,9 +126,10 @@ class Counts:
 
 def pose_source(models: Models, settings: ProcessSettings, frame_count: int) -> PoseSource:
     """The backend, or the precomputed poses file."""
-    if settings.poses_file is None:
-        return EstimatorSource(models.pose, settings.keypoint_threshold)
-    return PosesFileSource(settings.poses_file, frame_count, settings.keypoint_threshold)
+    pose = settings.pose
+    if pose.poses_file is None:
+        return EstimatorSource(models.pose, pose.keypoint_threshold)
+    return PosesFileSource(pose.poses_file, frame_count, pose.keypoint_threshold)
 
 
 def choose_camera(
@@ -135,43 +139,48 @@ def choose_camera(
     off), else the documented default. Returns the camera, what to add to its description and
     the pose source for the main pass."""
     size = reader.size
-    if settings.camera is not None:
-        return Camera.from_file(settings.camera, image_size=size), {}, source
-    if settings.self_calibration:
+    cam = settings.camera
+    if cam.file is not None:
+        return Camera.from_file(cam.file, image_size=size), {}, source
+    if cam.self_calibration:
         from mtvideo.pipeline.self_calibration import calibrated_camera
 
         window = VideoReader(reader.path, settings.fps, settings.start_s, settings.end_s)
         probe = AnalysisClock(reader.fps, settings.analysis_fps)
         return calibrated_camera(settings, window, source, probe.take, total)
-    return Camera.default(size, settings.hfov_deg, settings.camera_height_m), {}, source
+    return Camera.default(size, cam.hfov_deg, cam.height_m), {}, source
 
 
 def build_stages(models, settings, source, camera, fps: float) -> FrameStages:
     """The per-frame chain for a video analysed at ``fps``."""
-    tracker = create_tracker(
-        settings.tracker,
-        fps,
-        det_thresh=settings.det_thresh,
-        appearance=settings.appearance,
-        cmc=settings.cmc,
-        **settings.tracker_options,
-    )
-    gap, forget = settings.history_max_gap_s, settings.history_forget_s
+    tracker = create_tracker(settings.tracker.name, fps, **settings.tracker.kwargs())
+    gap, forget = settings.model.history_max_gap_s, settings.model.history_forget_s
     steps, step_s = models.mt.obs_len, models.mt.step_s  # the checkpoint's time base
     history = TrackHistory(fps, gap, forget, steps, step_s)
     positions = GroundHistory(fps, gap, forget, steps, step_s)
     tilt_std = float(camera.extra.get("pose_std_deg", 0.0))
-    trajectories = TrajectoryStage(models.mt, camera, settings.ground_fusion, positions, tilt_std)
+    trajectories = TrajectoryStage(
+        models.mt,
+        camera,
+        settings.model.ground_fusion,
+        positions,
+        tilt_std,
+        settings.model.feet,
+        settings.model.predictor,
+    )
     offline = None
-    if (settings.complete_tracks or settings.interpolate_gap_s > 0) and hasattr(tracker, "matches"):
+    if (settings.tracker.complete_tracks or settings.tracker.interpolate_gap_s > 0) and hasattr(
+        tracker, "matches"
+    ):
         offline = OfflineCompletion(
             tracker,
             fps,
             tracker.config.min_hits,
-            settings.complete_tracks,
-            settings.interpolate_gap_s,
+            settings.tracker.complete_tracks,
+            settings.tracker.interpolate_gap_s,
         )
-    return FrameStages(source, tracker, history, trajectories, camera, offline)
+    padding = settings.tracker.box_padding
+    return FrameStages(source, tracker, history, trajectories, camera, offline, padding)
 
 
 @dataclass
@@ -207,8 +216,8 @@ def process_video(
     """
     settings, video, t_start = settings or ProcessSettings(), Path(video), time.perf_counter()
     reader = VideoReader(video, fps=settings.fps, start_s=settings.start_s, end_s=settings.end_s)
-    if settings.camera is not None:  # a bad camera file is refused before any model loads
-        Camera.from_file(settings.camera, image_size=reader.size)
+    if settings.camera.file is not None:  # a bad camera file is refused before models load
+        Camera.from_file(settings.camera.file, image_size=reader.size)
     outputs = OutputSet(video, settings)
     total = reader.expected_frames()
     if total == 0:

@@ -75,7 +75,9 @@ def calibrated_camera(
 
     size = reader.size
     sampled = sample_people(reader, source, take, total)
-    result = self_calibrate(sampled.values(), size, stature_m=settings.stature_m, fps=reader.fps)
+    result = self_calibrate(
+        sampled.values(), size, stature_m=settings.camera.stature_m, fps=reader.fps
+    )
     info = {"self_calibration": result.describe()}
     cached = CachedPoses(source, {k: people for k, (_, people) in sampled.items()})
     if result.ok:
@@ -86,7 +88,7 @@ def calibrated_camera(
     log.warning(
         "self-calibration: %s; using the default camera (level, %g° field of view, %g m high)",
         result.reason,
-        settings.hfov_deg,
-        settings.camera_height_m,
+        settings.camera.hfov_deg,
+        settings.camera.height_m,
     )
-    return Camera.default(size, settings.hfov_deg, settings.camera_height_m), info, cached
+    return Camera.default(size, settings.camera.hfov_deg, settings.camera.height_m), info, cached

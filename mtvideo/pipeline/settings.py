@@ -1,96 +1,176 @@
-"""Settings of ``mtvideo process``: one frozen object, the single source of defaults."""
+"""Settings of ``mtvideo process``: one frozen object, the single source of defaults.
+
+:class:`ProcessSettings` nests one group per stage: :class:`PoseSettings`, :class:`TrackerSettings`,
+:class:`CameraSettings`, :class:`ModelSettings` and :class:`OutputSettings`. Every policy that
+changes the outputs is a named field: it is recorded in ``summary.json`` and in the manifest hash
+(:meth:`ProcessSettings.manifest_dict`), so a changed policy redoes a video.
+"""
 
 from __future__ import annotations
 
+import dataclasses
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
+from typing import Any
 
 from mtvideo.camera import DEFAULT_HEIGHT_M, DEFAULT_HFOV_DEG, check_assumed_camera
 from mtvideo.errors import InputError
 from mtvideo.io_utils import file_digest
+from mtvideo.pipeline.fusion import FeetModel
+from mtvideo.tracking.poses import BoxPadding
 
 FORMATS = ("csv", "parquet")
 #: analyse at most this many frames a second (the model samples tracks at 2 Hz; the tracker and
 #: the recall hold at the example clip's 7 fps: docs/analysis_rate.md)
 DEFAULT_ANALYSIS_FPS = 7.0
+#: the tracker settings that have their own option rather than --tracker-option
+OWN_TRACKER_OPTIONS = ("det_thresh", "appearance", "cmc")
+#: what ``--predictor`` takes
+PREDICTORS = ("mt", "cv", "kalman")
 
 
 @dataclass(frozen=True)
-class ProcessSettings:
-    """Everything that changes what ``process`` writes.
+class PoseSettings:
+    """Where the people come from.
 
     Attributes:
-        output_dir: where the outputs go (None: next to the input video).
-        pose: pose backend, ``auto``, ``openpifpaf`` or ``yolo``.
-        pose_checkpoint: OpenPifpaf checkpoint name/path or YOLO weights path.
-        pose_imgsz: YOLO inference size (None: the backend's default for small pedestrians).
+        backend: ``auto``, ``openpifpaf``, ``yolo`` or another registered backend.
+        checkpoint: OpenPifpaf checkpoint name/path or YOLO weights path.
+        imgsz: YOLO inference size (None: the backend's default for small pedestrians).
         poses_file: precomputed poses (OpenPifpaf JSON / mtvideo JSON lines) instead of a backend.
-        device: ``cpu``, ``cuda`` or ``auto`` for the networks.
-        camera: camera JSON file (None: a level camera with ``hfov_deg`` at ``camera_height_m``).
-        fps: frame-rate override for files whose header is wrong.
-        start_s, end_s: process only this time window.
-        formats: trajectory tables to write (``csv``, ``parquet``).
-        video: write the annotated MP4.
-        keypoints: add the 51 keypoint columns to the CSV (the Parquet file always has them).
-        model: MonoTransmotion checkpoint (None: the shipped one).
-        det_thresh: tracker's detection-score threshold for pose detections.
+        keypoint_threshold: keypoints below this confidence count as missing for the model
+            (None: the backend's own, ``PoseEstimator.model_keypoint_threshold``).
+    """
+
+    backend: str = "auto"
+    checkpoint: str | None = None
+    imgsz: int | None = None
+    poses_file: Path | None = None
+    keypoint_threshold: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.keypoint_threshold is not None and not 0.0 <= self.keypoint_threshold < 1.0:
+            raise InputError(f"--kp-threshold must be in [0, 1), got {self.keypoint_threshold}")
+
+
+@dataclass(frozen=True)
+class TrackerSettings:
+    """The tracker and the offline completion of its tracks.
+
+    Attributes:
+        name: the tracker by registered name (:mod:`mtvideo.tracking.registry`).
+        det_thresh: detection-score threshold for pose detections.
         appearance, cmc: Deep OC-SORT's keypoint-anchored colour cue (it repairs the identity
             swaps motion alone makes when people meet and turn, docs/tracking.md) and its
             camera-motion compensation (for moving cameras; on a static one it finds no motion).
-        ground_fusion: fuse the learned distance with the ankles' ground-plane position when the
-            camera pose is known (see :mod:`mtvideo.pipeline.fusion`).
-        analysis_fps: run pose, tracking and the model on a regular subset of frames at about
-            this rate (0: every frame; a rate at or above the video's analyses every frame).
-            The annotated MP4 keeps every frame; the tables have rows for analysed frames only.
-        keypoint_threshold: keypoints below this confidence count as missing for the model
-            (None: the pose backend's own, see ``PoseEstimator.model_keypoint_threshold``).
-        tracker: the tracker by registered name (:mod:`mtvideo.tracking.registry`).
-        tracker_options: further settings of that tracker by name (for Deep OC-SORT the fields
-            of :class:`~mtvideo.tracking.config.TrackerConfig`, e.g. ``{"max_age": 40}``);
-            ``det_thresh``, ``appearance`` and ``cmc`` have their own fields.
+        options: further settings of the tracker by name (for Deep OC-SORT the fields of
+            :class:`~mtvideo.tracking.config.TrackerConfig`, e.g. ``{"max_age": 40}``).
         complete_tracks: offline, output every frame in which a confirmed track was matched,
             also those before its confirmation (:mod:`mtvideo.tracking.offline`).
         interpolate_gap_s: offline, bridge a track's gaps up to this long by interpolating its
             box and keypoints (0: off).
-        self_calibration: without ``camera``, estimate the camera from the people in the video
-            (:mod:`mtvideo.calibration`); off: the level default camera of ``hfov_deg`` and
-            ``camera_height_m``. ``stature_m`` is the mean stature the estimate assumes.
-        history_max_gap_s, history_forget_s: the 2 Hz history bridges observation gaps up to
-            this long and forgets tracks unseen for this long (:mod:`mtvideo.pipeline.history`).
+        box_padding: how a detection's box is drawn around its keypoints
+            (:class:`~mtvideo.tracking.poses.BoxPadding`).
     """
 
-    output_dir: Path | None = None
-    pose: str = "auto"
-    pose_checkpoint: str | None = None
-    pose_imgsz: int | None = None
-    poses_file: Path | None = None
-    device: str = "auto"
-    camera: Path | None = None
-    hfov_deg: float = DEFAULT_HFOV_DEG
-    camera_height_m: float = DEFAULT_HEIGHT_M
-    fps: float | None = None
-    start_s: float | None = None
-    end_s: float | None = None
-    formats: tuple[str, ...] = FORMATS
-    video: bool = True
-    keypoints: bool = False
-    model: Path | None = None
+    name: str = "deepocsort"
     det_thresh: float = 0.3
     appearance: bool = True
     cmc: bool = True
-    ground_fusion: bool = True
-    analysis_fps: float = DEFAULT_ANALYSIS_FPS
-    keypoint_threshold: float | None = None
-    tracker: str = "deepocsort"
-    tracker_options: dict = field(default_factory=dict)
+    options: dict = field(default_factory=dict)
     complete_tracks: bool = True
     interpolate_gap_s: float = 1.0
+    box_padding: BoxPadding = field(default_factory=BoxPadding)
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.det_thresh < 1.0:
+            raise InputError(f"--det-thresh must be in [0, 1), got {self.det_thresh}")
+        own = sorted(set(OWN_TRACKER_OPTIONS) & set(self.options))
+        if own:
+            raise InputError(f"--tracker-option {own[0]}: use --{own[0].replace('_', '-')}")
+        if not 0.0 <= self.interpolate_gap_s <= 10.0:
+            raise InputError(
+                f"--interpolate-gap must be in [0, 10] s, got {self.interpolate_gap_s}"
+            )
+
+    def kwargs(self) -> dict[str, Any]:
+        """Everything the tracker's constructor takes."""
+        own = {name: getattr(self, name) for name in OWN_TRACKER_OPTIONS}
+        return {**own, **self.options}
+
+
+@dataclass(frozen=True)
+class CameraSettings:
+    """Where the camera comes from.
+
+    Attributes:
+        file: camera JSON file; always wins.
+        self_calibration: without ``file``, estimate the camera from the people in the video
+            (:mod:`mtvideo.calibration`); off, or when that fails: the level default camera.
+        stature_m: the mean stature the self-calibration assumes.
+        hfov_deg, height_m: the level default camera's field of view and height.
+    """
+
+    file: Path | None = None
     self_calibration: bool = True
     stature_m: float = 1.70
+    hfov_deg: float = DEFAULT_HFOV_DEG
+    height_m: float = DEFAULT_HEIGHT_M
+
+    def __post_init__(self) -> None:
+        if not 1.0 <= self.stature_m <= 2.5:
+            raise InputError(f"--stature-m must be between 1.0 and 2.5 m, got {self.stature_m}")
+        if self.file is None:  # refused here once, not by every video of a batch
+            check_assumed_camera(self.hfov_deg, self.height_m)
+
+
+@dataclass(frozen=True)
+class ModelSettings:
+    """Localization and prediction.
+
+    Attributes:
+        checkpoint: MonoTransmotion checkpoint (None: the shipped one).
+        ground_fusion: with a known camera pose, place people where their feet are seen and fuse
+            that with the network's position (:mod:`mtvideo.pipeline.fusion`).
+        history_max_gap_s, history_forget_s: the 2 Hz histories bridge observation gaps up to
+            this long and forget tracks unseen for this long (:mod:`mtvideo.pipeline.history`).
+        feet: how the feet place a person on the ground and how that is weighed against the
+            network (:class:`~mtvideo.pipeline.fusion.FeetModel`, fitted on the simulator).
+        predictor: ``mt`` (the checkpoint's Transformer), ``cv`` (constant velocity) or
+            ``kalman`` (a constant-velocity Kalman filter), all from the same 2 Hz ground
+            positions. ``mt`` is the default: on the dev split it beats both (README).
+    """
+
+    checkpoint: Path | None = None
+    ground_fusion: bool = True
     history_max_gap_s: float = 0.75
     history_forget_s: float = 5.0
-    extra: dict = field(default_factory=dict)
+    feet: FeetModel = field(default_factory=FeetModel)
+    predictor: str = "mt"
+
+    def __post_init__(self) -> None:
+        if self.predictor not in PREDICTORS:
+            raise InputError(
+                f"--predictor must be one of {', '.join(PREDICTORS)}, got {self.predictor!r}"
+            )
+
+
+@dataclass(frozen=True)
+class OutputSettings:
+    """What is written, and where.
+
+    Attributes:
+        dir: where the outputs go (None: next to the input video).
+        formats: trajectory tables to write (``csv``, ``parquet``).
+        video: write the annotated MP4.
+        keypoints: add the 51 keypoint columns to the CSV (the Parquet file always has them).
+    """
+
+    dir: Path | None = None
+    formats: tuple[str, ...] = FORMATS
+    video: bool = True
+    keypoints: bool = False
 
     def __post_init__(self) -> None:
         formats = tuple(dict.fromkeys(f.strip().lower() for f in self.formats if f.strip()))
@@ -98,43 +178,104 @@ class ProcessSettings:
         if bad or not formats:
             raise InputError(f"--format takes csv and/or parquet, got {','.join(self.formats)!r}")
         object.__setattr__(self, "formats", formats)
-        if not 0.0 <= self.det_thresh < 1.0:
-            raise InputError(f"--det-thresh must be in [0, 1), got {self.det_thresh}")
+
+
+@dataclass(frozen=True)
+class ProcessSettings:
+    """Everything that changes what ``process`` writes.
+
+    Attributes:
+        pose, tracker, camera, model, output: the stages' settings.
+        device: ``cpu``, ``cuda`` or ``auto`` for the networks.
+        fps: frame-rate override for files whose header is wrong.
+        start_s, end_s: process only this time window.
+        analysis_fps: run pose, tracking and the model on a regular subset of frames at about
+            this rate (0: every frame; a rate at or above the video's analyses every frame).
+            The annotated MP4 keeps every frame; the tables have rows for analysed frames only.
+        extra: not recorded; for callers' own bookkeeping.
+    """
+
+    pose: PoseSettings = field(default_factory=PoseSettings)
+    tracker: TrackerSettings = field(default_factory=TrackerSettings)
+    camera: CameraSettings = field(default_factory=CameraSettings)
+    model: ModelSettings = field(default_factory=ModelSettings)
+    output: OutputSettings = field(default_factory=OutputSettings)
+    device: str = "auto"
+    fps: float | None = None
+    start_s: float | None = None
+    end_s: float | None = None
+    analysis_fps: float = DEFAULT_ANALYSIS_FPS
+    extra: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
         if not (self.analysis_fps >= 0 and math.isfinite(self.analysis_fps)):
             raise InputError(
                 f"--analysis-fps must be 0 (every frame) or > 0, got {self.analysis_fps}"
             )
-        own = sorted({"det_thresh", "appearance", "cmc"} & set(self.tracker_options))
-        if own:
-            raise InputError(f"--tracker-option {own[0]}: use --{own[0].replace('_', '-')}")
-        if not (0.0 <= self.interpolate_gap_s <= 10.0):
-            raise InputError(
-                f"--interpolate-gap must be in [0, 10] s, got {self.interpolate_gap_s}"
-            )
-        if not 1.0 <= self.stature_m <= 2.5:
-            raise InputError(f"--stature-m must be between 1.0 and 2.5 m, got {self.stature_m}")
-        if self.keypoint_threshold is not None and not 0.0 <= self.keypoint_threshold < 1.0:
-            raise InputError(f"--kp-threshold must be in [0, 1), got {self.keypoint_threshold}")
-        if self.camera is None:  # refused here once, not by every video of a batch
-            check_assumed_camera(self.hfov_deg, self.camera_height_m)
         if (self.fps, self.start_s, self.end_s) != (None, None, None):
             from mtvideo.video.reader import check_timing  # PyAV: only when there is a window
 
             check_timing(self.fps, self.start_s, self.end_s)
 
+    def with_output_dir(self, folder: Path | None) -> ProcessSettings:
+        return replace(self, output=replace(self.output, dir=folder))
+
     def manifest_dict(self) -> dict:
         """The settings that change the outputs (not where they go), with the camera file's
         content hash, so an edited camera file redoes the video."""
         out = self.as_dict()
-        out.pop("output_dir", None)
+        out["output"].pop("dir", None)
         out.pop("extra", None)
-        if self.camera is not None and Path(self.camera).is_file():
-            out["camera_sha256"] = file_digest(Path(self.camera))
+        if self.camera.file is not None and Path(self.camera.file).is_file():
+            out["camera"]["file_sha256"] = file_digest(Path(self.camera.file))
         return out
 
     def as_dict(self) -> dict:
-        out = asdict(self)
-        for key, value in out.items():
+        """Plain JSON types (paths as text), nested by stage; :meth:`from_dict` reads it back."""
+
+        def plain(value: Any) -> Any:
             if isinstance(value, Path):
-                out[key] = str(value)
-        return out
+                return str(value)
+            if isinstance(value, tuple):
+                return list(value)
+            if isinstance(value, dict):
+                return {k: plain(v) for k, v in value.items()}
+            return value
+
+        return plain(dataclasses.asdict(self))
+
+    @classmethod
+    def from_dict(cls, data: dict) -> ProcessSettings:
+        """The settings :meth:`as_dict` wrote (e.g. sent to a batch worker)."""
+        groups = {
+            "pose": PoseSettings,
+            "tracker": TrackerSettings,
+            "camera": CameraSettings,
+            "model": ModelSettings,
+            "output": OutputSettings,
+        }
+        values: dict[str, Any] = {}
+        for f in fields(cls):
+            if f.name not in data:
+                continue
+            value = data[f.name]
+            group = groups.get(f.name)
+            values[f.name] = group(**_typed(group, value)) if group else value
+        return cls(**values)
+
+
+_PATHS = {"poses_file", "file", "checkpoint", "dir"}
+
+
+def _typed(group: type, values: dict) -> dict:
+    """Paths and tuples back from their JSON forms."""
+    out = dict(values)
+    for name in _PATHS & set(out):
+        if out[name] is not None and not (group is PoseSettings and name == "checkpoint"):
+            out[name] = Path(out[name])
+    if "formats" in out:
+        out["formats"] = tuple(out["formats"])
+    for name, kind in (("feet", FeetModel), ("box_padding", BoxPadding)):
+        if isinstance(out.get(name), dict):
+            out[name] = kind(**out[name])
+    return out

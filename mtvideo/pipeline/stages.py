@@ -21,6 +21,7 @@ from mtvideo.pipeline.history import TrackHistory
 from mtvideo.pipeline.localize import TrajectoryStage
 from mtvideo.pipeline.pose_sources import PoseSource
 from mtvideo.tracking.offline import OfflineCompletion, TrackedFrame
+from mtvideo.tracking.poses import DEFAULT_PADDING, BoxPadding
 from mtvideo.tracking.registry import Tracker
 from mtvideo.tracking.types import Poses
 from mtvideo.video.frame import Frame
@@ -41,6 +42,7 @@ class FrameStages:
         trajectories: TrajectoryStage,
         camera: Camera,
         offline: OfflineCompletion | None = None,
+        box_padding: BoxPadding = DEFAULT_PADDING,
     ) -> None:
         self.poses = poses
         self.tracker = offline if offline is not None else tracker
@@ -49,6 +51,7 @@ class FrameStages:
         self.trajectories = trajectories
         self.camera = camera
         self.kp_threshold = poses.keypoint_threshold
+        self.box_padding = box_padding
         self.times = dict.fromkeys(STAGE_NAMES, 0.0)
 
     def push(self, frame: Frame, analysed: bool) -> list[Released]:
@@ -56,7 +59,7 @@ class FrameStages:
         poses = None
         if analysed:
             t0 = time.perf_counter()
-            poses = Poses.from_people(self.poses(frame))
+            poses = Poses.from_people(self.poses(frame), self.box_padding)
             self.times["pose"] += time.perf_counter() - t0
         t1 = time.perf_counter()
         image = frame.image if analysed and self.tracker.needs_image else None

@@ -16,6 +16,7 @@ the pose stage's own box. The detection score is the pose score.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -26,8 +27,25 @@ PAD_BOTTOM = 0.12
 PAD_SIDE = 0.06
 
 
+@dataclass(frozen=True)
+class BoxPadding:
+    """The padding rule above as one settings group (``TrackerSettings.box_padding``): fractions
+    of the keypoints' larger extent added above, below and on each side."""
+
+    top: float = PAD_TOP
+    bottom: float = PAD_BOTTOM
+    side: float = PAD_SIDE
+
+
+#: the rule as calibrated, the default of every caller
+DEFAULT_PADDING = BoxPadding()
+
+
 def boxes_from_keypoints(
-    keypoints: np.ndarray, fallback: np.ndarray | None = None, min_conf: float = 0.0
+    keypoints: np.ndarray,
+    fallback: np.ndarray | None = None,
+    min_conf: float = 0.0,
+    padding: BoxPadding = DEFAULT_PADDING,
 ) -> np.ndarray:
     """(N, 4) boxes x1, y1, x2, y2 from (N, 17, 3) keypoints by the padding rule above.
 
@@ -45,18 +63,18 @@ def boxes_from_keypoints(
         x2, y2 = visible.max(axis=0)
         side = max(x2 - x1, y2 - y1)
         out[i] = (
-            x1 - PAD_SIDE * side,
-            y1 - PAD_TOP * side,
-            x2 + PAD_SIDE * side,
-            y2 + PAD_BOTTOM * side,
+            x1 - padding.side * side,
+            y1 - padding.top * side,
+            x2 + padding.side * side,
+            y2 + padding.bottom * side,
         )
     return out
 
 
 def detections_from_people(
-    people: Sequence[Person], min_conf: float = 0.0
+    people: Sequence[Person], min_conf: float = 0.0, padding: BoxPadding = DEFAULT_PADDING
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(boxes (N, 4), scores (N,), keypoints (N, 17, 3))`` for :meth:`DeepOCSort.update`."""
     keypoints, bboxes, scores = stack_people(list(people))
-    boxes = boxes_from_keypoints(keypoints, fallback=bboxes, min_conf=min_conf)
+    boxes = boxes_from_keypoints(keypoints, fallback=bboxes, min_conf=min_conf, padding=padding)
     return boxes, scores.astype(np.float64), keypoints.astype(np.float64)

@@ -67,10 +67,11 @@ class Poses:
     keypoints: np.ndarray
 
     @classmethod
-    def from_people(cls, people: list) -> Poses:
-        from mtvideo.tracking.poses import detections_from_people
+    def from_people(cls, people: list, padding=None) -> Poses:
+        """Boxes from the keypoints by ``padding`` (a ``BoxPadding``; None: the default rule)."""
+        from mtvideo.tracking.poses import BoxPadding, detections_from_people
 
-        return cls(*detections_from_people(people))
+        return cls(*detections_from_people(people, padding=padding or BoxPadding()))
 
     def __len__(self) -> int:
         return len(self.scores)

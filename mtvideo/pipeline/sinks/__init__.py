@@ -89,13 +89,13 @@ def table_formats() -> tuple[str, ...]:
 
 def _table(fmt: str) -> Callable[[ProcessSettings], bool]:
     def enabled(settings: ProcessSettings) -> bool:
-        return fmt in settings.formats
+        return fmt in settings.output.formats
 
     return enabled
 
 
 def _video(settings: ProcessSettings) -> bool:
-    return settings.video
+    return settings.output.video
 
 
 _P = "mtvideo.pipeline.sinks."

@@ -40,7 +40,7 @@ class _TableSink:
 
 
 def open_csv(path: Path, ctx: RunContext) -> _TableSink:
-    keypoints = ctx.settings.keypoints
+    keypoints = ctx.settings.output.keypoints
     return _TableSink(CsvSink(path, schema.columns(keypoints, ctx.pred_steps)), keypoints)
 
 
