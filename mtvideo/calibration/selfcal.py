@@ -79,31 +79,19 @@ def self_calibrate(
     }
     obs, n_static = collapse_static(extract(frames))
     if obs.n_tracks < min_people or len(obs) < MIN_OBSERVATIONS:
-        return SelfCalibration(
-            ok=False,
-            reason=(
-                f"too few usable people: {obs.n_tracks} people in {len(obs)} upright "
-                f"observations (need {min_people} people and {MIN_OBSERVATIONS} observations)"
-            ),
-            n_people=obs.n_tracks,
-            n_observations=len(obs),
-            n_static=n_static,
-            **base,
+        reason = (
+            f"too few usable people: {obs.n_tracks} people in {len(obs)} upright "
+            f"observations (need {min_people} people and {MIN_OBSERVATIONS} observations)"
         )
+        return _too_few(reason, obs, n_static, base)
     rng = np.random.default_rng(seed)
     fit, used, motion = fit_people(obs, size, stature_m, stature_sd_m, rng)
     if fit is None or motion is None or used.n_tracks < min_people:
-        return SelfCalibration(
-            ok=False,
-            reason=(
-                f"too few usable people: {used.n_tracks} people stand on the ground in front "
-                f"of the camera (need {min_people})"
-            ),
-            n_people=used.n_tracks,
-            n_observations=len(used),
-            n_static=n_static,
-            **base,
+        reason = (
+            f"too few usable people: {used.n_tracks} people stand on the ground in front "
+            f"of the camera (need {min_people})"
         )
+        return _too_few(reason, used, n_static, base)
     est = quantities(fit.focal_px, fit.height_m, fit.pitch_rad, fit.roll_rad, width)
     reps = [
         quantities(r.focal_px, r.height_m, r.pitch_rad, r.roll_rad, width)
@@ -165,6 +153,18 @@ def _unknown_focal(est: dict, spread: dict) -> str | None:
             f"±{100 * rel / est['focal_px']:.0f} % (limit {100 * MAX_FOCAL_REL_STD:.0f} %)"
         )
     return None
+
+
+def _too_few(reason: str, obs: Observations, n_static: int, base: dict) -> SelfCalibration:
+    """The fallback result when the people do not allow an estimate."""
+    return SelfCalibration(
+        ok=False,
+        reason=reason,
+        n_people=obs.n_tracks,
+        n_observations=len(obs),
+        n_static=n_static,
+        **base,
+    )
 
 
 def _bootstrap(

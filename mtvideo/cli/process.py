@@ -83,7 +83,8 @@ def process(
     ground_fusion: Annotated[
         bool,
         typer.Option(
-            help="Fuse the learned distance with the feet on the ground (needs --camera)."
+            help="Place people where their feet are seen, fused with the model's position "
+            "(needs a camera pose: a camera file or the self-calibration)."
         ),
     ] = _D.model.ground_fusion,
     tracker_option: Annotated[
