@@ -2,8 +2,13 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
+import numpy as np
+import pytest
 import torch
 
+from mtvideo.errors import InputError
 from mtvideo.model import LocalizerConfig, build_model
 from mtvideo.model.batches import prepare
 from mtvideo.model.evaluate import evaluate
@@ -103,3 +108,75 @@ def test_clean_fraction_feeds_true_tracks_to_the_predictor():
         train(m, "predictor", train_data, val_data, settings)
         states.append(m.predictor.state_dict()["out.weight"].clone())
     assert not torch.equal(states[0], states[1])
+
+
+def test_keypoint_rule_zeroes_each_sequence_under_its_own_threshold():
+    from mtvideo.model.train import rule_thresholds
+
+    data = make_toy_dataset(6, seed=7)
+    kps = data.keypoints.copy()
+    present = kps[..., 2] > 0
+    kps[..., 2] = np.where(present, np.linspace(0.05, 0.95, 17), 0.0)
+    p = prepare(replace(data, keypoints=kps))
+    thr = torch.tensor([0.0, 0.15, 0.5, 0.0, 0.15, 0.5])
+    x = p.ruled(torch.arange(6), thr).reshape(6, -1, 17, 2)
+    low = torch.as_tensor(kps[..., 2]) < thr[:, None, None]
+    assert (x[low] == 0).all()
+    kept = ~low & torch.as_tensor(present)
+    torch.testing.assert_close(x[kept], p.x.reshape(6, -1, 17, 2)[kept])
+    assert kept[2].sum() < kept[1].sum() < kept[0].sum()
+    assert rule_thresholds("openpifpaf, yolo") == (0.15, 0.5)
+    assert rule_thresholds("0.3") == (0.3,) and rule_thresholds("") == ()
+    with pytest.raises(InputError, match="unknown pose backend 'nope'"):
+        rule_thresholds("openpifpaf,nope")
+
+
+def test_training_sees_the_keypoints_the_rule_leaves():
+    """Confidences all below YOLO's 0.5: under its rule the localizer's input is all zeros, so
+    its keypoint embedding gets no gradient and stays put; without the rule it learns."""
+    torch.set_num_threads(1)
+    small = LocalizerConfig(d_model=32, n_layers=1, dim_feedforward=64, head_hidden=64)
+    data = make_toy_dataset(64, seed=8)
+    kps = data.keypoints.copy()
+    kps[..., 2] = np.where(kps[..., 2] > 0, 0.3, 0.0)
+    data = replace(data, keypoints=kps)
+    moved = {}
+    for rule in ("", "yolo", "openpifpaf"):
+        torch.manual_seed(0)
+        model = build_model(localizer_config=small)
+        before = model.localizer.embed.weight.detach().clone()
+        settings = TrainSettings(epochs=1, batch_size=16, lr=1e-3, keypoint_rule=rule)
+        train(model, "localizer", data, data, settings)
+        moved[rule] = not torch.equal(before, model.localizer.embed.weight)
+    assert moved == {"": True, "yolo": False, "openpifpaf": True}
+    with pytest.raises(InputError, match="localizer"):
+        train(model, "predictor", data, data, TrainSettings(epochs=1, keypoint_rule="yolo"))
+
+
+def test_occlusion_hides_the_lower_body_over_a_run_of_steps():
+    p = prepare(make_toy_dataset(64, seed=9))
+    idx = torch.arange(64)
+    gen = torch.Generator().manual_seed(0)
+    x = p.occluded(idx, p.x, 0.5, gen).reshape(64, -1, 17, 2)
+    before = p.x.reshape(64, -1, 17, 2)
+    was = (before != 0).any(-1)
+    now = (x != 0).any(-1)
+    assert not (now & ~was).any()  # nothing appears
+    torch.testing.assert_close(x[now], before[now])  # what stays is untouched
+    hidden_frames = (was & ~now).any(-1)
+    hit = hidden_frames.any(1)
+    assert 16 < int(hit.sum()) < 48  # about half of the sequences
+    y = before[..., 1]
+    for b, t in zip(*torch.nonzero(hidden_frames, as_tuple=True), strict=True):
+        gone, kept = was[b, t] & ~now[b, t], now[b, t]
+        assert kept.any() and y[b, t][gone].min() > y[b, t][kept].max()  # below the line
+        assert y[b, t][kept].min() == y[b, t][was[b, t]].min()  # the top keypoint stays
+    # a run of steps: every detected step between a sequence's first and last occluded one is
+    # occluded too
+    for b in torch.nonzero(hit).flatten():
+        steps = torch.nonzero(hidden_frames[b]).flatten()
+        span = slice(int(steps.min()), int(steps.max()) + 1)
+        assert hidden_frames[b, span].tolist() == p.detected[b, span].tolist()
+    with pytest.raises(InputError, match="occlude_fraction"):
+        train(build_model(), "localizer", make_toy_dataset(4, 1), make_toy_dataset(4, 2),
+              TrainSettings(epochs=1, occlude_fraction=1.5))  # fmt: skip

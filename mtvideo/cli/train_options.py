@@ -37,6 +37,17 @@ OPTIONS: dict[str, dict[str, Any]] = {
         "max": 1.0,
         "help": "Share of each batch fed the true observed track instead.",
     },
+    "keypoint_rule": {
+        "help": "Pose backends (or thresholds), comma-separated, whose keypoint rule the "
+        "training applies: each sequence draws one; keypoints under its threshold are zeroed, "
+        "as `mtvideo process` does. Empty: the keypoints as stored.",
+    },
+    "occlude_fraction": {
+        "min": 0.0,
+        "max": 1.0,
+        "help": "Share of training sequences whose lower body is hidden over a random run of "
+        "steps (keypoints below a random line across the skeleton made missing).",
+    },
     "max_grad_norm": {},
     "seed": {},
 }
@@ -48,6 +59,8 @@ STAGE_FIELDS: dict[str, tuple[str, ...]] = {
         "lr",
         "lambda_dir",
         "min_displacement",
+        "keypoint_rule",
+        "occlude_fraction",
         "max_grad_norm",
         "seed",
     ),
@@ -69,6 +82,8 @@ STAGE_FIELDS: dict[str, tuple[str, ...]] = {
         "w_traj",
         "lambda_dir",
         "clean_fraction",
+        "keypoint_rule",
+        "occlude_fraction",
         "max_grad_norm",
         "seed",
     ),

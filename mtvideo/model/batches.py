@@ -21,12 +21,18 @@ from mtvideo.model.losses import LocTargets
 @dataclass
 class Prepared:
     """Whole-dataset tensors: localizer input ``x`` (N, T, 34), ``detected`` (N, T) (a detection
-    exists), ``has_truth`` (N, T) (the true position is known), and the localizer targets."""
+    exists), ``has_truth`` (N, T) (the true position is known), and the localizer targets.
+
+    ``confidence`` (N, T, 17) keeps each keypoint's confidence and ``missing`` (N, 1, 34) the
+    input a missing keypoint gets (0 with ``zero_missing``; None then), so that a keypoint rule
+    can be applied to a batch (:meth:`ruled`) as ``mtvideo process`` applies it."""
 
     x: torch.Tensor
     detected: torch.Tensor
     has_truth: torch.Tensor
     targets: LocTargets
+    confidence: torch.Tensor | None = None
+    missing: torch.Tensor | None = None
 
     def __len__(self) -> int:
         return int(self.x.shape[0])
@@ -36,6 +42,55 @@ class Prepared:
         t = self.targets
         sub = LocTargets(**{k: getattr(t, k)[idx] for k in t.__dataclass_fields__})
         return self.x[idx], self.detected[idx], sub
+
+    def ruled(self, idx, thresholds: torch.Tensor) -> torch.Tensor:
+        """The input ``x`` of the sequences ``idx`` with every keypoint whose confidence is below
+        its sequence's threshold (``thresholds`` (len(idx),)) made missing: the pipeline's
+        keypoint rule (``PoseEstimator.model_keypoint_threshold``), per sequence."""
+        if self.confidence is None:
+            raise ValueError("this Prepared has no keypoint confidences")
+        conf = self.confidence[idx]
+        keep = (conf >= thresholds.to(conf)[:, None, None]).repeat_interleave(2, -1)
+        gone = 0.0
+        if self.missing is not None:
+            gone = self.missing[idx] * self.detected[idx][..., None]
+        return torch.where(keep, self.x[idx], gone)
+
+    def occluded(
+        self, idx, x: torch.Tensor, share: float, gen: torch.Generator, cut=(0.3, 0.9)
+    ) -> torch.Tensor:
+        """``x`` (the input of the sequences ``idx``) with the lower body hidden, as a parked
+        car or another person hides it, in a share ``share`` of the sequences: over a random
+        run of steps, every keypoint below a line at a fraction ``U(*cut)`` of the skeleton's
+        height (from its top keypoint) becomes missing. The top keypoint always stays."""
+        B, T, _ = x.shape
+        dev = x.device
+        xy = x.reshape(B, T, 17, 2)
+        if self.missing is None:
+            gone = torch.zeros((), dtype=x.dtype, device=dev)
+        else:
+            gone = self.missing[idx].reshape(-1, 1, 17, 2)
+        present = (xy != gone).any(-1) & self.detected[idx][..., None]
+        y = xy[..., 1]
+        top = torch.where(present, y, torch.inf).amin(-1)
+        bottom = torch.where(present, y, -torch.inf).amax(-1)
+        chosen = torch.rand(B, generator=gen) < share
+        frac = torch.empty(B).uniform_(*cut, generator=gen)
+        start = torch.randint(T, (B,), generator=gen)
+        length = torch.randint(1, T + 1, (B,), generator=gen)
+        steps = torch.arange(T)[None]
+        run = (steps >= start[:, None]) & (steps < (start + length)[:, None]) & chosen[:, None]
+        line = top + frac.to(dev)[:, None] * (bottom - top)
+        hide = present & run.to(dev)[..., None] & (y > line[..., None])
+        return torch.where(hide[..., None], gone, xy).reshape(B, T, 34)
+
+    def with_rule(self, thresholds: torch.Tensor) -> Prepared:
+        """A copy whose ``x`` went through :meth:`ruled` for every sequence (one threshold per
+        sequence); targets are shared."""
+        x = self.ruled(torch.arange(len(self), device=self.x.device), thresholds)
+        conf = self.confidence.clone()
+        conf[conf < thresholds.to(conf)[:, None, None]] = 0.0
+        return Prepared(x, self.detected, self.has_truth, self.targets, conf, self.missing)
 
 
 def prepare(data: TrajectoryData, zero_missing: bool = True, device="cpu") -> Prepared:
@@ -53,6 +108,10 @@ def prepare(data: TrajectoryData, zero_missing: bool = True, device="cpu") -> Pr
     K = f(data.K)
     detected = torch.as_tensor(data.valid) & pose_ok
     x = normalize_keypoints(kps, K[:, None], zero_missing) * detected[..., None]
+    confidence = kps[..., 2] * detected[..., None]
+    missing = None
+    if not zero_missing:  # the input of a keypoint at pixel (0, 0), as the detector leaves it
+        missing = normalize_keypoints(torch.zeros(len(K), 1, 17, 3), K[:, None], False)
     xyz = world_to_cam(pos, R, C)
     theta, psi, r = cam_to_spherical(xyz)
     truth_ok = has_truth & pose_ok & (r > 0.1)
@@ -75,11 +134,26 @@ def prepare(data: TrajectoryData, zero_missing: bool = True, device="cpu") -> Pr
         valid=detected & truth_ok,
         has_truth=truth_ok,
     )
-    prepared = Prepared(x=x, detected=detected, has_truth=truth_ok, targets=targets)
+    prepared = Prepared(
+        x=x,
+        detected=detected,
+        has_truth=truth_ok,
+        targets=targets,
+        confidence=confidence,
+        missing=missing,
+    )
     return prepared if str(device) == "cpu" else _to(prepared, device)
 
 
 def _to(p: Prepared, device) -> Prepared:
     t = p.targets
     tt = LocTargets(**{k: getattr(t, k).to(device) for k in t.__dataclass_fields__})
-    return Prepared(p.x.to(device), p.detected.to(device), p.has_truth.to(device), tt)
+    opt = lambda a: None if a is None else a.to(device)  # noqa: E731
+    return Prepared(
+        p.x.to(device),
+        p.detected.to(device),
+        p.has_truth.to(device),
+        tt,
+        opt(p.confidence),
+        opt(p.missing),
+    )

@@ -23,6 +23,17 @@ class TrainSettings:
     (only sequences whose 4 observed steps all have a true position qualify). A predictor that
     only ever saw estimates learns to distrust the motion it is shown and falls behind on clean
     tracks; mixing clean tracks in lets it tell the two apart from the input.
+
+    ``keypoint_rule`` (stages L and LT): the pipeline's keypoint rule in training, as a
+    comma-separated list of pose backends (``openpifpaf``, ``yolo``) or confidence thresholds.
+    Each training sequence draws one entry per batch (uniformly; each validation sequence one,
+    fixed) and its keypoints under that backend's ``model_keypoint_threshold`` are zeroed, as
+    ``mtvideo process`` zeroes them before the localizer. Empty: the keypoints as stored.
+
+    ``occlude_fraction`` (stages L and LT): the share of training sequences whose lower body is
+    hidden over a random run of steps (every keypoint below a random line across the skeleton
+    made missing), as parked cars and other people hide it in real footage; the simulator
+    occludes 8 % of its sequences, a third of them from below.
     """
 
     epochs: int = 200
@@ -36,6 +47,8 @@ class TrainSettings:
     max_grad_norm: float = 1.0
     target: str = "estimated"
     clean_fraction: float = 0.0
+    keypoint_rule: str = ""
+    occlude_fraction: float = 0.0
     seed: int = 0
 
     def to_dict(self) -> dict:

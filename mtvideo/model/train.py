@@ -76,6 +76,29 @@ def _select(p: Prepared, stage: str, obs: int, pred: int, where: str) -> torch.T
     return idx
 
 
+def rule_thresholds(rule: str) -> tuple[float, ...]:
+    """The confidence thresholds of a ``keypoint_rule`` ("openpifpaf,yolo", "0.15", ...)."""
+    from mtvideo.pose.base import model_keypoint_threshold
+
+    out = []
+    for token in (t.strip() for t in rule.split(",")):
+        if not token:
+            continue
+        try:
+            value = float(token)
+        except ValueError:
+            value = model_keypoint_threshold(token)  # InputError names an unknown backend
+        if not 0.0 <= value <= 1.0:
+            raise InputError(f"keypoint rule {token!r}: a threshold must lie in [0, 1]")
+        out.append(value)
+    return tuple(out)
+
+
+def _draw_thresholds(rule: tuple[float, ...], n: int, gen: torch.Generator) -> torch.Tensor:
+    pick = torch.randint(len(rule), (n,), generator=gen)
+    return torch.tensor(rule, dtype=torch.float32)[pick]
+
+
 def train(
     model,
     stage: str,
@@ -102,14 +125,21 @@ def train(
         s = replace(s, target="truth")
     if s.target not in ("estimated", "truth"):
         raise InputError(f"unknown target {s.target!r}; use estimated or truth")
-    if not 0.0 <= s.clean_fraction <= 1.0:
-        raise InputError(f"clean_fraction must be in [0, 1], got {s.clean_fraction}")
+    for name in ("clean_fraction", "occlude_fraction"):
+        if not 0.0 <= getattr(s, name) <= 1.0:
+            raise InputError(f"{name} must be in [0, 1], got {getattr(s, name)}")
     torch.manual_seed(s.seed)
     gen = torch.Generator().manual_seed(s.seed)
     dev = model.device
     zm = model.localizer.config.zero_missing
     ptr = prepare(train_data, zm, dev)
     pval = prepare(val_data, zm, dev)
+    rule = rule_thresholds(s.keypoint_rule)
+    if rule and stage == "predictor":
+        raise InputError("the keypoint rule applies to stages that train the localizer")
+    if rule:  # each validation sequence gets one fixed draw, so epochs compare alike
+        val_gen = torch.Generator().manual_seed(s.seed + 1)
+        pval = pval.with_rule(_draw_thresholds(rule, len(pval), val_gen).to(dev))
     obs, pred = model.obs_len, model.pred_len
     idx_train = _select(ptr, stage, obs, pred, train_data.source or "train data")
     _select(pval, stage, obs, pred, val_data.source or "validation data")
@@ -157,6 +187,10 @@ def train(
         for b in range(n_batches):
             bi = order[b * s.batch_size : (b + 1) * s.batch_size].to(dev)
             x, det, tgt = ptr.batch(bi)
+            if rule:
+                x = ptr.ruled(bi, _draw_thresholds(rule, len(bi), gen).to(dev))
+            if s.occlude_fraction > 0 and stage != "predictor":
+                x = ptr.occluded(bi, x, s.occlude_fraction, gen)
             clean = None
             if stage != "localizer" and s.clean_fraction > 0:
                 draw = torch.rand(len(bi), generator=gen).to(dev) < s.clean_fraction
