@@ -58,3 +58,43 @@ def test_keypoint_rule_zeroes_low_confidence_keypoints(shared_data):
     low = k[..., 2] < 0.15
     assert low.any() and (kr[low] == 0).all()
     np.testing.assert_array_equal(kr[~low], k[~low])
+
+
+def test_kitti_frames_mixed_into_training_and_scored_out_of_fold(shared_data, tmp_path):
+    """--extra-data mixes KITTI's frames (and their mirror images) into the localizer's
+    training split without the held-out fold; `evaluate --fold` scores exactly that fold."""
+    from mtvideo.model import load_checkpoint
+    from mtvideo.model.convert import from_kitti_json
+    from mtvideo.model.data import group_folds, write_dataset
+    from mtvideo.model.toy import make_toy_dataset
+
+    kitti = shared_data / "kitti_pifpaf" / "train.json"
+    root = tmp_path / "toy"
+    write_dataset(root, {"train": make_toy_dataset(32, 1), "val": make_toy_dataset(8, 2)})
+    out = tmp_path / "l.pt"
+    args = ["train", "localizer", "--data", str(root), "--out", str(out), "--epochs", "1",
+            "--batch-size", "256", "--threads", "1", "--extra-data", str(kitti),
+            "--extra-repeat", "2", "--hold-out-fold", "2/5"]  # fmt: skip
+    res = runner.invoke(app, args, terminal_width=200)
+    assert res.exit_code == 0, res.output
+    folds = group_folds(from_kitti_json(kitti).scene, 5)
+    kept = int((folds != 1).sum())
+    _, info = load_checkpoint(out)
+    data = info["history"][-1]["data"]
+    assert data["extra"]["held_out_fold"] == "2/5" and data["extra"]["instances"] == kept
+    assert data["extra"]["sequences"] == 2 * 2 * kept and data["n_train"] == 32 + 4 * kept
+    frames = []
+    for i in range(1, 6):
+        js = tmp_path / f"fold{i}.json"
+        base = ["evaluate", "--data", str(kitti), "--model", str(out), "--threads", "1"]
+        res = runner.invoke(app, [*base, "--fold", f"{i}/5", "--json", str(js)])
+        assert res.exit_code == 0, res.output
+        doc = json.loads(js.read_text())
+        assert doc["fold"] == f"{i}/5"
+        frames.append(doc["overall"]["loc_frames"])
+    assert frames == np.bincount(folds).tolist() and sum(frames) == 331
+    res = runner.invoke(app, ["train", "localizer", "--data", str(root), "--out", str(out),
+                              "--overwrite", "--hold-out-fold", "1/5"])  # fmt: skip
+    assert res.exit_code != 0 and "--hold-out-fold needs --extra-data" in res.output
+    res = runner.invoke(app, ["evaluate", "--data", str(kitti), "--fold", "6/5"])
+    assert res.exit_code != 0 and "fold '6/5'" in res.output

@@ -18,7 +18,17 @@ from mtvideo.model.convert import (
     matrix_to_quat,
     quat_to_matrix,
 )
-from mtvideo.model.data import SCHEMA, read_dataset, read_shard, write_dataset, write_shard
+from mtvideo.model.data import (
+    SCHEMA,
+    group_folds,
+    mirror,
+    pad_steps,
+    parse_fold,
+    read_dataset,
+    read_shard,
+    write_dataset,
+    write_shard,
+)
 from mtvideo.model.geometry import (
     allocentric_from_rotation_y,
     normalize_keypoints,
@@ -181,3 +191,66 @@ def test_kitti_train_json_adapter(shared_data):
     np.testing.assert_allclose(t.r[:, 0], Y[:, 3], rtol=1e-4)
     np.testing.assert_allclose(t.sin_cos[:, 0].numpy(), Y[:, 7:9], atol=2e-3)
     assert len(load_data(path, "test")) == 331  # a single-split file ignores --split
+
+
+def test_padded_single_frames_localize_as_before(shared_data):
+    from mtvideo.model import LocalizerConfig, build_model
+    from mtvideo.model.evaluate import localize_prepared
+
+    data = from_kitti_json(shared_data / "kitti_pifpaf" / "train.json")[np.arange(40)]
+    padded = pad_steps(data, 10)
+    assert padded.seq_len == 10 and padded.valid[:, 1:].sum() == 0
+    p = prepare(padded)
+    assert not p.detected[:, 1:].any() and not p.targets.valid[:, 1:].any()
+    torch.manual_seed(0)
+    small = LocalizerConfig(d_model=32, n_layers=1, dim_feedforward=64, head_hidden=64)
+    model = build_model(localizer_config=small).eval()
+    _, r1 = localize_prepared(model, prepare(data))
+    _, r10 = localize_prepared(model, p)
+    torch.testing.assert_close(r10[:, 0], r1[:, 0])
+    assert pad_steps(data, 1) is data
+    with pytest.raises(ValueError):
+        pad_steps(padded, 5)
+
+
+def test_mirrored_kitti_instances_are_the_mirror_image(shared_data):
+    data = from_kitti_json(shared_data / "kitti_pifpaf" / "train.json")
+    m = mirror(data)
+    again = mirror(m)
+    for name in SCHEMA:
+        if name != "scene":
+            np.testing.assert_allclose(getattr(again, name), getattr(data, name), atol=1e-4)
+    assert (m.scene == data.scene).all()
+    t, tm = prepare(data).targets, prepare(m).targets
+    torch.testing.assert_close(tm.r, t.r)
+    torch.testing.assert_close(tm.psi, t.psi, atol=1e-5, rtol=0)
+    torch.testing.assert_close(tm.theta, np.pi - t.theta, atol=1e-4, rtol=0)
+    # pixels mirrored about the principal point, left and right keypoints exchanged
+    x = prepare(data).x.reshape(-1, 17, 2)
+    xm = prepare(m).x.reshape(-1, 17, 2)
+    swap = [0, 2, 1, 4, 3, 6, 5, 8, 7, 10, 9, 12, 11, 14, 13, 16, 15]
+    torch.testing.assert_close(xm[:, swap, 0], -x[..., 0], atol=1e-4, rtol=0)
+    torch.testing.assert_close(xm[:, swap, 1], x[..., 1], atol=1e-4, rtol=0)
+    # a camera turned about the vertical cannot be mirrored this way
+    arrays = data[np.arange(4)].arrays()
+    arrays["R_world_from_cam"] = _rot_z(np.full((4, 1), 0.5)) @ arrays["R_world_from_cam"]
+    with pytest.raises(InputError, match="x axis"):
+        mirror(type(data)(**arrays))
+
+
+def test_folds_keep_groups_whole_and_balanced():
+    rng = np.random.default_rng(3)
+    groups = np.repeat([f"img{i}" for i in range(30)], rng.integers(1, 8, 30))
+    folds = group_folds(groups, 5)
+    assert set(folds) == set(range(5))
+    for g in np.unique(groups):
+        assert len(set(folds[groups == g])) == 1
+    sizes = np.bincount(folds)
+    assert sizes.max() - sizes.min() <= 7
+    np.testing.assert_array_equal(group_folds(groups, 5), folds)  # deterministic
+    assert parse_fold("1/5") == (0, 5) and parse_fold("5/5") == (4, 5)
+    for bad in ("0/5", "6/5", "1/1", "a/b", "3"):
+        with pytest.raises(InputError):
+            parse_fold(bad)
+    with pytest.raises(InputError, match="cannot fill"):
+        group_folds(np.array(["a", "a", "b"]), 3)

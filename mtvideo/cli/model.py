@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import math
 import sys
+from dataclasses import dataclass
 from enum import StrEnum
 from pathlib import Path
 from typing import Annotated
@@ -77,6 +78,7 @@ def _run_training(
     threads: int,
     settings,
     localizer_kind: str | None = None,
+    extra: ExtraData | None = None,
 ) -> None:
     from mtvideo.model.checkpoint import load_checkpoint
     from mtvideo.model.convert import load_data
@@ -96,6 +98,13 @@ def _run_training(
         model, history = build_model(localizer=localizer_kind or "transformer").to(device), []
     train_data = load_data(data, "train")
     val_data = load_data(data, "val")
+    provenance = _provenance(data)
+    if extra is not None and extra.path is not None:
+        train_data, provenance["extra"] = extra.merge(train_data)
+        err_console.print(
+            f"training on {provenance['extra']['sequences']} sequences of {extra.path} "
+            f"beside {provenance['extra']['base_sequences']} of {data}"
+        )
     metric = "val loc ADE" if stage == "localizer" else "val pred ADE"
     with progress_bar("{task.fields[status]}") as progress:
         task = progress.add_task(f"{stage} epoch 1/{settings.epochs}", total=None, status="")
@@ -128,7 +137,7 @@ def _run_training(
             settings,
             checkpoint=out,
             history=history,
-            provenance=_provenance(data),
+            provenance=provenance,
             on_batch=on_batch,
             on_epoch=on_epoch,
         )
@@ -137,6 +146,64 @@ def _run_training(
         f"{result.sequences_per_s:.0f} sequences/s; saved {out}"
     )
 
+
+@dataclass(frozen=True)
+class ExtraData:
+    """Real single frames (e.g. KITTI ``train.json``) mixed into the localizer's training set:
+    padded to the data's steps, optionally with mirrored copies, repeated ``repeat`` times, with
+    one fold (grouped by ``scene``, i.e. KITTI's image names; mirrored copies stay in their
+    instance's fold) held out for cross-validation."""
+
+    path: Path | None = None
+    repeat: int = 1
+    mirror: bool = True
+    hold_out: str | None = None
+
+    def merge(self, base):
+        from mtvideo.model.convert import load_data
+        from mtvideo.model.data import TrajectoryData, group_folds, mirror, pad_steps, parse_fold
+
+        data = load_data(self.path, "train")
+        if data.seq_len > base.seq_len:
+            raise InputError(
+                f"{data.seq_len}-step sequences, longer than the {base.seq_len} of --data",
+                self.path,
+            )
+        info = {"path": str(self.path), "instances": len(data), "repeat": self.repeat}
+        if self.hold_out is not None:
+            i, k = parse_fold(self.hold_out)
+            folds = group_folds(data.scene, k)
+            data = data[folds != i]
+            info.update(held_out_fold=f"{i + 1}/{k}", instances=len(data))
+        parts = [data, mirror(data)] if self.mirror else [data]
+        one = pad_steps(TrajectoryData.concat(parts), base.seq_len)
+        info.update(mirrored=self.mirror, sequences=len(one) * self.repeat)
+        info["base_sequences"] = len(base)
+        merged = TrajectoryData.concat([base, *[one] * self.repeat], source=base.source)
+        return merged, info
+
+
+ExtraOpt = Annotated[
+    Path | None,
+    typer.Option(
+        "--extra-data",
+        help="Real single frames (KITTI train.json) to mix into the training split.",
+    ),
+]
+RepeatOpt = Annotated[
+    int, typer.Option("--extra-repeat", min=1, help="Copies of --extra-data per epoch.")
+]
+MirrorOpt = Annotated[
+    bool, typer.Option("--extra-mirror/--no-extra-mirror", help="Add mirrored copies.")
+]
+HoldOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--hold-out-fold",
+        help="I/K: leave fold I of K of --extra-data out (grouped by image), for "
+        "cross-validation with `mtvideo evaluate --fold I/K`.",
+    ),
+]
 
 DataOpt = Annotated[Path, typer.Option("--data", help="Dataset folder (train/ and val/ splits).")]
 OutOpt = Annotated[Path, typer.Option("--out", help="Checkpoint to write (.pt).")]
@@ -156,13 +223,20 @@ def train_localizer(
         LocalizerKind, typer.Option(help="Architecture.")
     ] = LocalizerKind.transformer,
     settings: TrainSettings | None = None,  # the stage's options (train_options)
+    extra_data: ExtraOpt = None,
+    extra_repeat: RepeatOpt = 1,
+    extra_mirror: MirrorOpt = True,
+    hold_out_fold: HoldOpt = None,
     overwrite: OverOpt = False,
     device: DevOpt = "cpu",
     threads: ThrOpt = 0,
 ) -> None:
     """Stage L: train the localizer (Laplace + L1 + lambda_dir * L_dir)."""
+    if hold_out_fold is not None and extra_data is None:
+        raise InputError("--hold-out-fold needs --extra-data")
+    extra = ExtraData(extra_data, extra_repeat, extra_mirror, hold_out_fold)
     _run_training(
-        "localizer", data, out, init, overwrite, device, threads, settings, localizer.value
+        "localizer", data, out, init, overwrite, device, threads, settings, localizer.value, extra
     )
 
 
@@ -306,6 +380,14 @@ def evaluate_command(
             "--all-keypoints", help="Feed every keypoint with confidence > 0 (the old behaviour)."
         ),
     ] = False,
+    fold: Annotated[
+        str | None,
+        typer.Option(
+            "--fold",
+            help="I/K: score only fold I of K (grouped by scene, i.e. KITTI's image names), the "
+            "fold a model trained with `--hold-out-fold I/K` never saw.",
+        ),
+    ] = None,
     batch_size: Annotated[int, typer.Option(min=1)] = 512,
     device: DevOpt = "cpu",
     threads: ThrOpt = 0,
@@ -342,9 +424,16 @@ def evaluate_command(
     from mtvideo.pose.base import model_keypoint_threshold
 
     dataset = load_data(data, split)
+    if fold is not None:
+        from mtvideo.model.data import group_folds, parse_fold
+
+        i, k = parse_fold(fold)
+        dataset = dataset[group_folds(dataset.scene, k) == i]
     threshold = None if all_keypoints else model_keypoint_threshold(backend.value)
     result = evaluate(mt, dataset, batch_size=batch_size, kp_threshold=threshold)
     rule = "every keypoint" if threshold is None else f"keypoints ≥ {threshold:g} confidence"
+    if fold is not None:
+        rule += f"; fold {fold}"
     title = f"{data} ({dataset.seq_len}-step sequences, {len(dataset)}; {rule})"
     console.print(results_table(result, title))
     console.print(distance_table(result))
@@ -364,6 +453,7 @@ def evaluate_command(
                     "split": split,
                     "predictor": predictor.value,
                     "keypoint_rule": "all" if threshold is None else backend.value,
+                    "fold": fold,
                     **result.to_dict(),
                 },
                 fh,

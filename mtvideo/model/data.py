@@ -191,3 +191,102 @@ def write_dataset(
 def field_names() -> list[str]:
     """The array names of the format, in order."""
     return [f.name for f in fields(TrajectoryData) if f.name in SCHEMA]
+
+
+def pad_steps(data: TrajectoryData, steps: int) -> TrajectoryData:
+    """``data`` with its sequences lengthened to ``steps`` by missing steps at the end (not
+    detected, no truth, no camera pose), e.g. KITTI's single frames beside 10-step sequences.
+
+    A causal localizer gives the first steps the same estimate either way: later steps are
+    hidden from them, and missing steps from every step."""
+    T = data.seq_len
+    if steps < T:
+        raise ValueError(f"cannot pad {T}-step sequences to {steps}")
+    if steps == T:
+        return data
+    extra = steps - T
+
+    def pad(a: np.ndarray, value) -> np.ndarray:
+        widths = [(0, 0), (0, extra)] + [(0, 0)] * (a.ndim - 2)
+        return np.pad(a, widths, constant_values=value)
+
+    return TrajectoryData(
+        keypoints=pad(data.keypoints, 0.0),
+        K=data.K,
+        image_size=data.image_size,
+        R_world_from_cam=pad(data.R_world_from_cam, np.nan),
+        cam_center=pad(data.cam_center, np.nan),
+        pos_world=pad(data.pos_world, np.nan),
+        box_size=data.box_size,
+        yaw_world=pad(data.yaw_world, np.nan),
+        valid=pad(data.valid, False),
+        scene=data.scene,
+        source=data.source,
+    )
+
+
+def _flip_index() -> np.ndarray:
+    from mtvideo.pose.types import COCO_KEYPOINTS
+
+    names = list(COCO_KEYPOINTS)
+    other = {"left": "right", "right": "left"}
+    idx = []
+    for name in names:
+        side, _, part = name.partition("_")
+        idx.append(names.index(f"{other[side]}_{part}") if side in other else names.index(name))
+    return np.array(idx)
+
+
+def mirror(data: TrajectoryData) -> TrajectoryData:
+    """Horizontally mirrored copies (about the principal point's column), as MonoLoco augments
+    KITTI: pixels u -> 2 c_x - u with left and right keypoints swapped, the person mirrored
+    across the camera's y-z plane, the facing direction turned accordingly. Only for cameras
+    whose x axis is the world X axis (level rigs such as KITTI's frame, ``R_LEVEL``) and K
+    without skew; other data is refused."""
+    R = np.asarray(data.R_world_from_cam, np.float64)
+    ok = np.isfinite(R).all((-2, -1))
+    ex = np.array([1.0, 0.0, 0.0])
+    level = np.allclose(R[ok][:, :, 0], ex, atol=1e-6) & np.allclose(R[ok][:, 0, :], ex, atol=1e-6)
+    if not level or np.abs(data.K[:, 0, 1]).max() > 0:
+        raise InputError("mirroring needs cameras whose x axis is the world X axis", data.source)
+    kps = np.array(data.keypoints, np.float32)[:, :, _flip_index()]
+    stored = (kps != 0).any(-1)  # a missing keypoint stored as (0, 0, 0) stays so
+    cx = data.K[:, None, None, 0, 2]
+    kps[..., 0] = np.where(stored, 2 * cx - kps[..., 0], kps[..., 0])
+    pos = np.array(data.pos_world, np.float32)
+    pos[..., 0] = 2 * data.cam_center[..., 0] - pos[..., 0]
+    yaw = np.pi - np.asarray(data.yaw_world, np.float64)
+    yaw = np.where(yaw > np.pi, yaw - 2 * np.pi, yaw)
+    arrays = data.arrays()
+    arrays.update(keypoints=kps, pos_world=pos, yaw_world=yaw.astype(np.float32))
+    return TrajectoryData(**arrays, source=data.source)
+
+
+def parse_fold(text: str) -> tuple[int, int]:
+    """``"I/K"`` (1 <= I <= K, K >= 2) -> (I - 1, K)."""
+    try:
+        i, k = (int(v) for v in text.split("/"))
+    except ValueError:
+        raise InputError(f"a fold is written I/K, e.g. 1/5, got {text!r}") from None
+    if k < 2 or not 1 <= i <= k:
+        raise InputError(f"fold {text!r}: need K >= 2 and 1 <= I <= K")
+    return i - 1, k
+
+
+def group_folds(groups: np.ndarray, k: int, seed: int = 0) -> np.ndarray:
+    """Fold index (0 .. k-1) of each item, every group (e.g. KITTI's image ``names``, the
+    ``scene``) wholly in one fold: groups are shuffled (seeded), then dealt out so that folds
+    hold about the same number of items (largest groups first)."""
+    groups = np.asarray(groups).astype(str)
+    names, inverse, counts = np.unique(groups, return_inverse=True, return_counts=True)
+    if len(names) < k:
+        raise InputError(f"{len(names)} groups cannot fill {k} folds")
+    order = np.random.default_rng(seed).permutation(len(names))
+    order = order[np.argsort(-counts[order], kind="stable")]
+    load = np.zeros(k, np.int64)
+    fold_of = np.empty(len(names), np.int64)
+    for g in order:
+        f = int(np.argmin(load))
+        fold_of[g] = f
+        load[f] += counts[g]
+    return fold_of[inverse]
