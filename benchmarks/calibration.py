@@ -4,6 +4,7 @@ docs/calibration.md.
     python benchmarks/calibration.py [--seed 0] [--n 48]      # simulator table
     python benchmarks/calibration.py --clip --poses FILE        # the example clip (YOLO poses)
     python benchmarks/calibration.py --ratios                   # keypoint heights of the bodies
+    python benchmarks/calibration.py ... --no-facing            # ablation: no per-person facing
 
 The simulator draws ``--n`` cameras (height 1.5–10 m; pitch 0–35°, below 4 m at most the half
 vertical FOV so that whole adults are in view; horizontal FOV 30–90°; roll −5…5°; 1280×720) with
@@ -174,7 +175,16 @@ def main() -> None:
     ap.add_argument("--clip", action="store_true")
     ap.add_argument("--poses", type=Path, help="poses of the example clip (mtvideo poses -o)")
     ap.add_argument("--ratios", action="store_true")
+    ap.add_argument(
+        "--no-facing",
+        action="store_true",
+        help="ablation: no facing direction of their own for the people who stand",
+    )
     args = ap.parse_args()
+    if args.no_facing:
+        from mtvideo.calibration import people
+
+        people.USE_FACING = False
     if args.ratios:
         ratios(4000, args.seed)
     elif args.clip:

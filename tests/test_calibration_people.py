@@ -111,3 +111,59 @@ def test_keypoint_ratios_are_the_simulators():
     for k, ratio in KEYPOINT_RATIOS.items():
         assert ratio == pytest.approx(z[k], abs=0.004), k
     assert math.isclose(KEYPOINT_RATIOS[1], KEYPOINT_RATIOS[2])
+
+
+def _standing_crowd(rng, n=20, frames=8, f=1200.0, h=7.0, pitch=16.5, roll=3.0):
+    """People standing 15–35 m away, each facing a random way: their head, shoulders and ankles
+    sit off the body axis by the standing offsets (``PART_OFFSETS``' ``a``) along that way, as
+    the simulator's bodies do. Observations and the true parameter vector of the refinement."""
+    from mtvideo.calibration.geometry import rotations
+    from mtvideo.calibration.observations import PARTS, SPAN_RATIO, Observations
+    from mtvideo.calibration.people import PART_OFFSETS
+
+    size = (768, 576)
+    R = rotations(math.radians(pitch), math.radians(roll))
+    ratio = np.array([0.915, 0.81, 0.522, 0.0565])
+    forward = np.array([a for a, _ in PART_OFFSETS])
+    X, Y, H = rng.uniform(-7, 7, n), rng.uniform(15, 35, n), rng.uniform(1.6, 1.8, n)
+    way = rng.uniform(-math.pi, math.pi, n)
+    uv = []
+    for _ in range(frames):
+        for i in range(n):
+            P = np.c_[np.full(4, X[i]), np.full(4, Y[i]), ratio * H[i] - h]
+            P[:, :2] += forward[:, None] * [math.cos(way[i]), math.sin(way[i])] * H[i]
+            cam = P @ R
+            pix = f * cam[:, :2] / cam[:, 2:] + np.array(size) / 2
+            uv.append(pix + rng.normal(0, 0.3, (4, 2)))
+    uv = np.array(uv)
+    size_px = np.linalg.norm(uv[:, 3] - uv[:, 0], axis=1)
+    sigma = np.array([p[2] for p in PARTS])[None] * (size_px / SPAN_RATIO)[:, None] + 1.0
+    obs = Observations(
+        uv=uv,
+        sigma=sigma,
+        ratio=np.tile(ratio, (len(uv), 1)),
+        mask=np.ones((len(uv), 4), bool),
+        frame=np.repeat(np.arange(frames), n),
+        time_s=np.repeat(np.arange(frames, dtype=float), n),
+        track=np.tile(np.arange(n), frames),
+        size_px=size_px,
+    )
+    truth = [math.log(f), math.radians(pitch), math.radians(roll), math.log(h)]
+    x0 = np.r_[truth, np.tile(X, frames), np.tile(Y, frames), np.log(H)]
+    return obs, x0, size
+
+
+def test_each_standing_person_faces_a_way_of_their_own():
+    """A person who stands still repeats one head offset in every frame; unmodelled, a few such
+    people turn the verticals. The per-person facing of the refinement absorbs it."""
+    from mtvideo.calibration.people import refine
+
+    err = {False: [], True: []}
+    for seed in range(4):
+        obs, x0, size = _standing_crowd(np.random.default_rng(seed))
+        still = (np.zeros((len(obs), 2)), np.zeros(len(obs)))
+        for facing in (False, True):
+            fit = refine(obs, size, x0, 1.70, 0.09, still, facing=facing)
+            err[facing].append(abs(fit.focal_px / 1200.0 - 1))
+    assert max(err[True]) < 0.06, err
+    assert np.mean(err[True]) < 0.6 * np.mean(err[False]), err

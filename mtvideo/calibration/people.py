@@ -14,7 +14,10 @@
    with the focal, pitch, roll and height, every observation's ground point and every person's
    stature free, the statures tied to the prior (1.70 ± 0.09 m), residuals in units of each
    point's expected spread and a soft-L1 loss (sitting, bending, cyclists, children and bad
-   keypoints are outliers).
+   keypoints are outliers). The final pass moves each walker's head, shoulders and ankles along
+   their walking direction (``PART_OFFSETS``), and gives each person who stands a facing
+   direction of their own (``FACE_SD``): their head sits in front of the body axis the same way
+   in every frame, which unmodelled turns the verticals of a crowd with a few people standing.
 """
 
 from __future__ import annotations
@@ -186,6 +189,11 @@ PART_OFFSETS = ((0.043, 0.015), (0.010, 0.011), (0.0, 0.0), (-0.019, -0.038))
 _FSCALE = 1.5
 #: Loss of the final refinement (the first pass is soft-L1 from the initial camera).
 FINAL_LOSS = "soft_l1"
+#: Whether the final refinement gives each person who stands a facing direction of their own.
+USE_FACING = True
+#: Prior spread (statures, per horizontal component) of a standing person's head offset: the
+#: standing offset of the head (``PART_OFFSETS``) along a direction nobody knows.
+FACE_SD = PART_OFFSETS[0][0]
 #: Below this speed (m/s) the walking direction is unknown and no offset is modelled.
 _MIN_SPEED = 0.3
 
@@ -215,7 +223,8 @@ def walking_motion(obs: Observations, ground: np.ndarray) -> tuple[np.ndarray, n
 
 
 class _Problem:
-    """The refinement's residuals over x = [log f, pitch, roll, log h, X (N), Y (N), log H (T)]."""
+    """The refinement's residuals over x = [log f, pitch, roll, log h, X (N), Y (N), log H (T)]
+    and, with ``facing``, each person's standing head offset [(T, 2) statures]."""
 
     def __init__(
         self,
@@ -225,8 +234,10 @@ class _Problem:
         stature_sd: float,
         heading: np.ndarray | None = None,
         speed: np.ndarray | None = None,
+        facing: bool = False,
     ) -> None:
         self.n, self.t = len(obs), obs.n_tracks
+        self.n_face = 2 * self.t if facing else 0
         self.cx, self.cy = image_size[0] / 2, image_size[1] / 2
         self.obs_i, self.part = np.nonzero(obs.mask)
         self.uv = obs.uv[self.obs_i, self.part]
@@ -241,10 +252,20 @@ class _Problem:
         sp = speed[self.obs_i]
         off = (offsets[self.part, 0] + offsets[self.part, 1] * sp) * (sp > 0)
         self.offset = off[:, None] * heading[self.obs_i]
+        # a person who stands faces a way of their own: the standing offsets (``a``) along an
+        # unknown direction, one per person (``facing``)
+        self.face_gain = offsets[self.part, 0] / offsets[HEAD, 0] * (sp <= 0)
 
     def unpack(self, x: np.ndarray):
         n, t = self.n, self.t
         return x[:4], x[4 : 4 + n], x[4 + n : 4 + 2 * n], x[4 + 2 * n : 4 + 2 * n + t]
+
+    def face(self, x: np.ndarray) -> np.ndarray:
+        """(T, 2) each person's standing head offset, statures (zeros without ``facing``)."""
+        if not self.n_face:
+            return np.zeros((self.t, 2))
+        start = 4 + 2 * self.n + self.t
+        return x[start : start + self.n_face].reshape(self.t, 2)
 
     def project(self, x: np.ndarray) -> np.ndarray:
         g, X, Y, logH = self.unpack(x)
@@ -252,7 +273,10 @@ class _Problem:
         R = rotations(pitch, roll)
         H = np.exp(logH[self.track])
         P = np.c_[X[self.obs_i], Y[self.obs_i], self.ratio * H - h]
-        P[:, :2] += self.offset * H[:, None]
+        offset = self.offset
+        if self.n_face:
+            offset = offset + self.face_gain[:, None] * self.face(x)[self.track]
+        P[:, :2] += offset * H[:, None]
         cam = P @ R
         z = np.maximum(cam[:, 2], 0.05)
         return np.c_[f * cam[:, 0] / z + self.cx, f * cam[:, 1] / z + self.cy]
@@ -260,11 +284,16 @@ class _Problem:
     def residuals(self, x: np.ndarray) -> np.ndarray:
         r = (self.project(x) - self.uv) / self.sigma[:, None]
         prior = (self.unpack(x)[3] - self.log_prior) / self.log_sd
-        return np.concatenate([r.ravel(), prior])
+        face = self.face(x).ravel()[: self.n_face] / FACE_SD
+        return np.concatenate([r.ravel(), prior, face])
+
+    def x_extra(self) -> np.ndarray:
+        """Starting values of the facing parameters (facing the camera's way: no offset)."""
+        return np.zeros(self.n_face)
 
     def sparsity(self) -> lil_matrix:
-        m = 2 * len(self.obs_i) + self.t
-        A = lil_matrix((m, 4 + 2 * self.n + self.t), dtype=np.int8)
+        m = 2 * len(self.obs_i) + self.t + self.n_face
+        A = lil_matrix((m, 4 + 2 * self.n + self.t + self.n_face), dtype=np.int8)
         rows = np.arange(2 * len(self.obs_i))
         oi = np.repeat(self.obs_i, 2)
         tr = np.repeat(self.track, 2)
@@ -275,6 +304,12 @@ class _Problem:
         A[rows, 4 + 2 * self.n + tr] = 1
         prior_rows = 2 * len(self.obs_i) + np.arange(self.t)
         A[prior_rows, 4 + 2 * self.n + np.arange(self.t)] = 1
+        if self.n_face:
+            col = 4 + 2 * self.n + self.t
+            for c in range(2):
+                A[rows, col + 2 * tr + c] = 1
+            face_rows = prior_rows[-1] + 1 + np.arange(self.n_face)
+            A[face_rows, col + np.arange(self.n_face)] = 1
         return A
 
 
@@ -287,14 +322,16 @@ def refine(
     motion: tuple[np.ndarray, np.ndarray] | None = None,
     max_nfev: int | None = None,
     loss: str = "soft_l1",
+    facing: bool = False,
 ) -> Fit:
     """Robust bundle adjustment of the camera, ground points and statures (see the module);
-    ``motion`` (heading, speed) of each observation adds the walking offsets of the parts."""
+    ``motion`` (heading, speed) of each observation adds the walking offsets of the parts,
+    ``facing`` a standing head offset of each person (for the observations without motion)."""
     heading, speed = motion if motion is not None else (None, None)
-    prob = _Problem(obs, image_size, stature_m, stature_sd, heading, speed)
+    prob = _Problem(obs, image_size, stature_m, stature_sd, heading, speed, facing)
     sol = least_squares(
         prob.residuals,
-        x0,
+        np.r_[x0, prob.x_extra()],
         jac_sparsity=prob.sparsity(),
         loss=loss,
         f_scale=_FSCALE,
@@ -386,7 +423,16 @@ def fit_people(
     )
     first = refine(obs, image_size, x0, stature_m, stature_sd)
     motion = walking_motion(obs, first.ground)
-    fit = refine(obs, image_size, first.x0, stature_m, stature_sd, motion, loss=FINAL_LOSS)
+    fit = refine(
+        obs,
+        image_size,
+        first.x0,
+        stature_m,
+        stature_sd,
+        motion,
+        loss=FINAL_LOSS,
+        facing=USE_FACING,
+    )
     return rescale_to_prior(fit, stature_m, stature_sd), obs, motion
 
 

@@ -15,6 +15,7 @@ from collections.abc import Iterable
 
 import numpy as np
 
+from mtvideo.calibration import people
 from mtvideo.calibration.observations import Observations, collapse_static, extract
 from mtvideo.calibration.people import Fit, fit_people, refine, rescale_to_prior
 from mtvideo.calibration.result import (
@@ -199,7 +200,16 @@ def _bootstrap(
         g = fit.x0[:4]
         x0 = np.concatenate([g, fit.ground[idx, 0], fit.ground[idx, 1], np.log(fit.stature[pick])])
         sub_motion = (motion[0][idx], motion[1][idx])
-        rep = refine(sample, size, x0, stature_m, stature_sd_m, sub_motion, max_nfev=60)
+        rep = refine(
+            sample,
+            size,
+            x0,
+            stature_m,
+            stature_sd_m,
+            sub_motion,
+            max_nfev=60,
+            facing=people.USE_FACING,
+        )
         out.append(rescale_to_prior(rep, stature_m, stature_sd_m))
     return out
 
