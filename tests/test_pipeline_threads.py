@@ -147,3 +147,53 @@ def _frames(exc: BaseException):
     while tb is not None:
         yield tb.tb_frame.f_code
         tb = tb.tb_next
+
+
+def test_pose_runs_ahead_of_the_tracker_in_its_own_thread(
+    no_thread_left, monkeypatch, tmp_path, short_poses, example_camera, example_clip
+):
+    """``process_video`` runs the pose stage in a thread of its own: while the tracker works on
+    frame k (in the calling thread), the poses of frame k + 1 are being found; the frames still
+    reach the tracker in order. Serially, the tracker of frame k would wait for that in vain."""
+    from mtvideo.pipeline import ProcessSettings, process_video
+    from mtvideo.pipeline.pose_sources import PosesFileSource
+    from mtvideo.pipeline.settings import CameraSettings, OutputSettings, PoseSettings
+    from mtvideo.tracking.registry import DeepOCSortTracker
+
+    started: dict[int, threading.Event] = {}
+    pose_threads, track_threads, posed, tracked, overlapped = set(), set(), [], [], []
+    find, track = PosesFileSource.__call__, DeepOCSortTracker.update
+
+    def pose(self, frame):
+        pose_threads.add(threading.current_thread())
+        posed.append(frame.index)
+        started.setdefault(frame.index, threading.Event()).set()
+        return find(self, frame)
+
+    def update(self, poses, image):
+        track_threads.add(threading.current_thread())
+        index = len(tracked)  # every frame is analysed: the k-th update is frame k
+        tracked.append(index)
+        if index + 1 < n_frames and all(overlapped):  # after one miss, fail without waiting
+            nxt = started.setdefault(index + 1, threading.Event())
+            overlapped.append(nxt.wait(timeout=3.0))
+        return track(self, poses, image)
+
+    monkeypatch.setattr(PosesFileSource, "__call__", pose)
+    monkeypatch.setattr(DeepOCSortTracker, "update", update)
+    settings = ProcessSettings(
+        output=OutputSettings(dir=tmp_path / "out", video=False, formats=("csv",)),
+        pose=PoseSettings(poses_file=short_poses),
+        camera=CameraSettings(file=example_camera),
+        end_s=1.5,
+        analysis_fps=0,
+    )
+    from mtvideo.video import VideoReader
+
+    n_frames = VideoReader(example_clip, end_s=1.5).expected_frames()
+    result = process_video(example_clip, settings)
+    assert result.frames == n_frames > 3
+    assert posed == list(range(n_frames)) and len(tracked) == n_frames
+    assert all(overlapped) and len(overlapped) == n_frames - 1
+    assert track_threads == {threading.main_thread()}
+    assert threading.main_thread() not in pose_threads and len(pose_threads) == 1

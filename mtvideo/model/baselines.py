@@ -10,13 +10,16 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
-from filterpy.kalman import KalmanFilter
 from torch import nn
 
 from mtvideo.model.localizer import N_OUT
+
+if TYPE_CHECKING:
+    from filterpy.kalman import KalmanFilter
 
 
 @dataclass(frozen=True)
@@ -114,6 +117,8 @@ def cv_kalman_filter(config: RuleConfig) -> KalmanFilter:
 
     The process noise is a white acceleration of ``accel_std`` (Q = G G' σ²); the initial
     covariance is that of a velocity differenced from two measurements of ``meas_std``."""
+    from filterpy.kalman import KalmanFilter  # imported here: it loads SciPy's stats (~0.4 s)
+
     dt, r2 = config.dt, config.meas_std**2
     kf = KalmanFilter(dim_x=4, dim_z=2)
     kf.F = np.eye(4)

@@ -1,8 +1,9 @@
-"""Background threads of the pipeline: a decoder that reads ahead and a renderer that writes behind.
+"""Background threads of the pipeline: a decoder and the pose network that read ahead, and a
+renderer that writes behind.
 
-Both run in threads with bounded queues, so decoding, inference and encoding overlap while memory
-stays bounded. An error in either is handed to the main loop, which stops everything and re-raises
-it; the main loop's own errors stop them too (:meth:`close`).
+They run in threads with bounded queues, so decoding, inference, tracking and encoding overlap
+while memory stays bounded. An error in any of them is handed to the main loop, which stops
+everything and re-raises it; the main loop's own errors stop them too (:meth:`close`).
 """
 
 from __future__ import annotations
@@ -23,14 +24,16 @@ class _Failure:
 
 
 class ReadAhead:
-    """Iterate ``source`` in a thread, ``depth`` items ahead of the consumer."""
+    """Iterate ``source`` in a thread (called ``mtvideo-<name>``), ``depth`` items ahead of the
+    consumer. ``source`` may itself read from another :class:`ReadAhead`: a chain of stages, each
+    in its own thread."""
 
-    def __init__(self, source: Iterable[Any], depth: int = 8) -> None:
+    def __init__(self, source: Iterable[Any], depth: int = 8, name: str = "decode") -> None:
         self._queue: queue.Queue = queue.Queue(maxsize=depth)
         self._stop = threading.Event()
         self.busy_s = 0.0
         self._thread = threading.Thread(
-            target=self._run, args=(source,), daemon=True, name="mtvideo-decode"
+            target=self._run, args=(source,), daemon=True, name=f"mtvideo-{name}"
         )
         self._thread.start()
 
@@ -124,3 +127,24 @@ class WriteBehind:
             with contextlib.suppress(queue.Full):
                 self._queue.put(_END, timeout=10)
             self._thread.join(timeout=10)
+
+
+class WarmUp:
+    """Run ``work`` (the imports a later step will need) in a daemon thread now, while the pose
+    network keeps a core busy without holding the GIL. Errors are dropped: the step that needs
+    the imports raises them itself, where they belong. :meth:`wait` joins the thread, so a run
+    that ends early never leaves it importing while the interpreter shuts down."""
+
+    def __init__(self, work: Callable[[], Any], name: str) -> None:
+        self._thread = threading.Thread(
+            target=self._run, args=(work,), daemon=True, name=f"mtvideo-warm-{name}"
+        )
+        self._thread.start()
+
+    @staticmethod
+    def _run(work: Callable[[], Any]) -> None:
+        with contextlib.suppress(BaseException):
+            work()
+
+    def wait(self, timeout: float | None = None) -> None:
+        self._thread.join(timeout)

@@ -12,7 +12,7 @@ import logging
 import math
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -31,7 +31,9 @@ from mtvideo.pipeline.sinks import RunContext
 from mtvideo.pipeline.stages import FrameStages
 from mtvideo.tracking.offline import OfflineCompletion
 from mtvideo.tracking.registry import create_tracker
+from mtvideo.tracking.types import Poses
 from mtvideo.video import VideoReader
+from mtvideo.video.frame import Frame
 
 log = logging.getLogger(__name__)
 
@@ -234,9 +236,15 @@ def process_video(
     ctx = RunContext(
         video, settings, camera, reader.size, reader.fps, stages.trajectories.pred_steps, meta
     )
-    with outputs.open(ctx), ReadAhead(reader) as decode:
-        for decoded, frame in enumerate(decode, start=1):
-            write(run, outputs, stages.push(frame, clock.take(frame.time_s)))
+    # decode and pose run in threads of their own, ahead of the tracker and the model; they start
+    # before the outputs open, so the network's first frames overlap the sinks' imports
+    with (
+        ReadAhead(reader) as decode,
+        ReadAhead(detected(decode, stages, clock), POSE_AHEAD, "pose") as people,
+        outputs.open(ctx),
+    ):
+        for decoded, (frame, poses) in enumerate(people, start=1):
+            write(run, outputs, stages.push(frame, poses))
             if progress is not None:
                 progress(decoded, total)
         write(run, outputs, stages.flush())
@@ -248,6 +256,21 @@ def process_video(
         outputs.commit(lambda: summarise(run, outputs))
     s, c = outputs.summary, run.counts
     return ProcessResult(video, outputs.paths, c.frames, len(c.spans), c.rows, s["wall_time_s"], s)
+
+
+#: frames the pose thread may run ahead of the tracker (each holds one decoded image)
+POSE_AHEAD = 2
+
+
+def detected(
+    frames: Iterable[Frame], stages: FrameStages, clock: AnalysisClock
+) -> Iterator[tuple[Frame, Poses | None]]:
+    """Each decoded frame with its people (None for a frame that is not analysed). This is the
+    pose stage; :func:`process_video` runs it in its own thread (the network releases the GIL),
+    so on a machine with two cores the tracker and the model of one frame overlap the network
+    on the next, and the frames leave in order as before."""
+    for frame in frames:
+        yield frame, stages.detect(frame, clock.take(frame.time_s))
 
 
 def write(run: Run, outputs: OutputSet, released: list) -> None:

@@ -1,11 +1,13 @@
 """The per-frame chain of stages: people → tracks → trajectories, each timed.
 
-``FrameStages.push(frame, analysed)`` runs the pose source and the tracker on an analysed frame
-and returns the frames that are final now, each with its :class:`Trajectories` (None for a frame
-that was not analysed). With offline completion (:mod:`mtvideo.tracking.offline`) a frame becomes
-final a short lag later, once its tracks are complete; :meth:`FrameStages.flush` releases the
-rest at the end. The track history (2 Hz windows) and the trajectory stage then run on the final
-frames in order, so they only ever see the past.
+``FrameStages.detect(frame, analysed)`` runs the pose source on an analysed frame (None for one
+that is not analysed); it touches nothing else, so it may run in its own thread ahead of the rest,
+as ``process_video`` runs it. ``FrameStages.push(frame, poses)`` runs the tracker and returns the
+frames that are final now, each with its :class:`Trajectories` (None for a frame that was not
+analysed). With offline completion (:mod:`mtvideo.tracking.offline`) a frame becomes final a
+short lag later, once its tracks are complete; :meth:`FrameStages.flush` releases the rest at the
+end. The track history (2 Hz windows) and the trajectory stage then run on the final frames in
+order, so they only ever see the past.
 """
 
 from __future__ import annotations
@@ -54,13 +56,19 @@ class FrameStages:
         self.box_padding = box_padding
         self.times = dict.fromkeys(STAGE_NAMES, 0.0)
 
-    def push(self, frame: Frame, analysed: bool) -> list[Released]:
-        """Take the next decoded frame; return the frames that are final now, in order."""
-        poses = None
-        if analysed:
-            t0 = time.perf_counter()
-            poses = Poses.from_people(self.poses(frame), self.box_padding)
-            self.times["pose"] += time.perf_counter() - t0
+    def detect(self, frame: Frame, analysed: bool) -> Poses | None:
+        """The people of an analysed frame as the tracker takes them; None when not analysed."""
+        if not analysed:
+            return None
+        t0 = time.perf_counter()
+        poses = Poses.from_people(self.poses(frame), self.box_padding)
+        self.times["pose"] += time.perf_counter() - t0
+        return poses
+
+    def push(self, frame: Frame, poses: Poses | None) -> list[Released]:
+        """Take the next decoded frame with its people from :meth:`detect` (None: the frame is
+        not analysed); return the frames that are final now, in order."""
+        analysed = poses is not None
         t1 = time.perf_counter()
         image = frame.image if analysed and self.tracker.needs_image else None
         if self.offline is not None:

@@ -9,7 +9,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 from mtvideo.tracking.boxes import directions
 
@@ -29,6 +28,10 @@ def linear_assignment(score: np.ndarray) -> np.ndarray:
     """Pairs maximising the total ``score`` (N, M) (SciPy's Hungarian solver on ``-score``)."""
     if score.size == 0:
         return _NO_MATCH
+    # imported here: SciPy's optimize package takes a quarter of a second to import, and
+    # process_video runs the first association while the pose network works on the next frame
+    from scipy.optimize import linear_sum_assignment
+
     rows, cols = linear_sum_assignment(-score)
     return np.stack([rows, cols], axis=1).astype(np.int64)
 

@@ -1,4 +1,8 @@
-"""The top-down plot of every trajectory as a sink: ``<stem>.bev.png``, drawn when the run ends."""
+"""The top-down plot of every trajectory as a sink: ``<stem>.bev.png``, drawn when the run ends.
+
+Matplotlib takes about half a second to import; the sink imports it in a background thread when
+it opens, so that this overlaps the pose network instead of adding to the end of the run.
+"""
 
 from __future__ import annotations
 
@@ -8,10 +12,25 @@ from pathlib import Path
 import numpy as np
 
 from mtvideo.io_utils import temp_beside
-from mtvideo.outputs.plot import plot_bev
+from mtvideo.pipeline.background import WarmUp
 from mtvideo.pipeline.containers import Trajectories
 from mtvideo.pipeline.sinks.base import RunContext, RunRecord
 from mtvideo.video.frame import Frame
+
+
+def _import_matplotlib() -> None:
+    """What :func:`~mtvideo.outputs.plot.plot_bev` imports first, in the same order."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot
+
+
+def plot_bev(*args, **kwargs) -> None:
+    """:func:`mtvideo.outputs.plot.plot_bev`."""
+    from mtvideo.outputs.plot import plot_bev as draw
+
+    draw(*args, **kwargs)
 
 
 class BevPlotSink:
@@ -20,6 +39,7 @@ class BevPlotSink:
         self._ctx = ctx
         self._tmp = temp_beside(path, path.suffix)
         self._paths: dict[int, list[np.ndarray]] = {}
+        self._warm = WarmUp(_import_matplotlib, "matplotlib")
 
     @property
     def temp_path(self) -> Path:
@@ -32,6 +52,7 @@ class BevPlotSink:
             self._paths.setdefault(int(tid), []).append(xy)
 
     def finish(self, record: RunRecord) -> None:
+        self._warm.wait()
         ctx = self._ctx
         plot_bev(
             self._tmp,
@@ -45,6 +66,7 @@ class BevPlotSink:
         self._tmp.replace(self.path)
 
     def abort(self) -> None:
+        self._warm.wait(timeout=10)
         with contextlib.suppress(OSError):
             self._tmp.unlink()
 
