@@ -4,6 +4,8 @@ Each pedestrian is resampled to 2 Hz by linear interpolation in time
 (:func:`mtvideo.synth.trajectories.resample`), every window of 4 observed + 6 future steps is
 scored, and the observed steps optionally get Gaussian noise of ``noise_sigma`` metres per axis
 (seeded), the future stays true. ADE is over the 6 future steps, FDE at the last (3 s ahead).
+The MT predictor is told the noise level (0 for true positions), as the pipeline tells it each
+position's uncertainty; the rule baselines take none.
 """
 
 from __future__ import annotations
@@ -35,10 +37,12 @@ def trajectory_windows(path: str | Path) -> np.ndarray:
     return np.stack(wins) if wins else np.zeros((0, OBS + PRED, 2))
 
 
-def predict(name: str, obs: np.ndarray, model=None) -> np.ndarray:
-    """(N, 4, 2) world positions → (N, 6, 2) with predictor ``name`` (``model`` for "mt")."""
+def predict(name: str, obs: np.ndarray, model=None, noise_sigma: float = 0.0) -> np.ndarray:
+    """(N, 4, 2) world positions → (N, 6, 2) with predictor ``name`` (``model`` for "mt", told
+    that the observed positions carry ``noise_sigma`` metres of noise per axis)."""
     if name == "mt":
-        return np.asarray(model.predict(obs.astype(np.float32)), np.float64)
+        sigma = np.full(obs.shape[:2], noise_sigma, np.float32)
+        return np.asarray(model.predict(obs.astype(np.float32), sigma), np.float64)
     anchor = obs[:, -1:]
     rel = torch.as_tensor(obs - anchor, dtype=torch.float64)
     with torch.no_grad():
@@ -65,7 +69,10 @@ def evaluate_predictors(
             out[name] = {"ade_m": math.nan, "fde_m": math.nan, "windows": 0}
             continue
         pred = np.concatenate(
-            [predict(name, obs[i : i + batch], model) for i in range(0, len(obs), batch)]
+            [
+                predict(name, obs[i : i + batch], model, noise_sigma)
+                for i in range(0, len(obs), batch)
+            ]
         )
         err = np.linalg.norm(pred - future, axis=-1)
         out[name] = {

@@ -7,7 +7,8 @@
   (t-1 -> t) over consecutive scored frames where the person moved at least 0.1 m: what the
   directional loss is about, and what a predictor reads from the observed track.
 * Prediction (sequences with at least obs + pred steps and every observed step detected): the
-  localizer sees the observed steps only; the predictor's output is compared with the true
+  localizer sees the observed steps only (a noise-aware predictor is told each step's noise
+  σ = √(ln 2 / 2)·b, as in the pipeline); the predictor's output is compared with the true
   future world XY. The error is absolute (the anchor is the estimated last observed position,
   so the localization error counts): ADE over the future steps, FDE at the last one.
 * ``dist_rel_err`` is the mean |r_hat - r| / r in percent; ``dist_coverage`` the share of frames
@@ -37,6 +38,7 @@ from mtvideo.model.batches import Prepared, prepare
 from mtvideo.model.data import TrajectoryData
 from mtvideo.model.geometry import cam_to_world
 from mtvideo.model.localizer import decode
+from mtvideo.model.predictor import SIGMA_PER_B
 
 BINS = (
     (0.0, 10.0, "0-10 m"),
@@ -179,13 +181,15 @@ def prediction_errors(model, p: Prepared, obs_len: int, pred_len: int, batch_siz
     ok = p.detected[:, :obs_len].all(1).cpu() & p.has_truth[:, obs_len - 1].cpu()
     if not bool(ok.any()):
         return np.zeros(0), np.zeros(0), np.zeros(0)
-    world, _ = localize_prepared(model, p, batch_size, length=obs_len)
+    world, _, b = localize_prepared(model, p, batch_size, length=obs_len, with_sigma=True)
+    sigma = SIGMA_PER_B * b  # each observed step's noise, as the pipeline hands it over
     was = model.training
     model.eval()
     preds = []
     for start in range(0, len(p), batch_size):
-        obs = world[start : start + batch_size, :, :2].to(p.x.device)
-        preds.append(model.predict_relative(obs).cpu())
+        sl = slice(start, start + batch_size)
+        obs = world[sl, :, :2].to(p.x.device)
+        preds.append(model.predict_relative(obs, sigma=sigma[sl].to(p.x.device)).cpu())
     model.train(was)
     pred = torch.cat(preds)
     t = p.targets

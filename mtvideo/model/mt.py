@@ -2,7 +2,7 @@
 
 mt = load_model(None)                      # the shipped weights, or a checkpoint path
 loc = mt.localize(keypoints_px, K, lengths)  # (B, T, 17, 3) pixels -> Localization
-future = mt.predict(obs_world_xy)          # (B, 4, 2) world metres -> (B, 6, 2)
+future = mt.predict(obs_world_xy, sigma)   # (B, 4, 2) world metres [+ (B, 4) noise] -> (B, 6, 2)
 """
 
 from __future__ import annotations
@@ -93,6 +93,11 @@ class MonoTransmotion(nn.Module):
         return kind_of("predictor", self.predictor)
 
     @property
+    def predictor_takes_noise(self) -> bool:
+        """Whether the predictor reads each observed step's position noise (see :meth:`predict`)."""
+        return bool(getattr(self.predictor, "takes_noise", False))
+
+    @property
     def obs_len(self) -> int:
         return self.predictor.config.obs_len
 
@@ -140,11 +145,18 @@ class MonoTransmotion(nn.Module):
         world = cam_to_world(decode(raw).xyz_cam, R_world_from_cam, cam_center)
         return raw, world
 
-    def predict_relative(self, obs_world_xy: torch.Tensor, _predictor=None) -> torch.Tensor:
-        """(B, obs, 2) world -> (B, pred, 2) world; relative to the last observed step inside."""
+    def predict_relative(
+        self, obs_world_xy: torch.Tensor, _predictor=None, sigma: torch.Tensor | None = None
+    ) -> torch.Tensor:
+        """(B, obs, 2) world -> (B, pred, 2) world; relative to the last observed step inside.
+        ``sigma`` (B, obs): each step's position noise, for a predictor that reads it."""
         predictor = self.predictor if _predictor is None else _predictor
         anchor = obs_world_xy[:, -1:]
-        return predictor(obs_world_xy - anchor).to(anchor.dtype) + anchor
+        if getattr(predictor, "takes_noise", False):
+            out = predictor(obs_world_xy - anchor, sigma)
+        else:
+            out = predictor(obs_world_xy - anchor)
+        return out.to(anchor.dtype) + anchor
 
     def localize_raw(self, x: torch.Tensor, valid: torch.Tensor, _localizer=None) -> torch.Tensor:
         """Causal raw outputs for sequences of any length (sliding window past ``seq_len``)."""
@@ -200,16 +212,30 @@ class MonoTransmotion(nn.Module):
                 valid=valid.numpy(),
             )
 
-    def predict(self, obs_world_xy) -> np.ndarray:
-        """Future world XY (B, pred, 2) from the observed (B, obs, 2); NaN rows stay NaN."""
+    def predict(self, obs_world_xy, sigma=None) -> np.ndarray:
+        """Future world XY (B, pred, 2) from the observed (B, obs, 2); NaN rows stay NaN.
+
+        ``sigma`` (B, obs) or (B,): the observed positions' noise, metres per axis (the standard
+        deviation of each coordinate's error); None means exact positions. Predictors that do
+        not read it (the released architecture, the rule baselines) ignore it."""
         obs = _as_tensor(obs_world_xy)
         if obs.ndim != 3 or obs.shape[1:] != (self.obs_len, 2):
             raise ValueError(
                 f"obs_world_xy must have shape (B, {self.obs_len}, 2), got {tuple(obs.shape)}"
             )
+        s = None
+        if sigma is not None:
+            s = _as_tensor(sigma)
+            if s.ndim == 1:
+                s = s[:, None].expand(-1, self.obs_len)
+            if s.shape != obs.shape[:2]:
+                want = tuple(obs.shape[:2])
+                raise ValueError(f"sigma must have shape {want}, got {tuple(s.shape)}")
+            s = torch.nan_to_num(s, nan=0.0).clamp_min(0.0).to(self.device)
         run = self.predictor
         with torch.inference_mode(), _eval_mode(run):
-            return self.predict_relative(obs.to(self.device), run).float().cpu().numpy()
+            out = self.predict_relative(obs.to(self.device), run, s)
+            return out.float().cpu().numpy()
 
 
 def build_model(

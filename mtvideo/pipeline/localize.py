@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from mtvideo.camera import Camera
+from mtvideo.model.predictor import SIGMA_PER_B
 from mtvideo.pipeline.fusion import DEFAULT_FEET, FeetModel, fuse_ground, ground_position
 from mtvideo.pipeline.history import TrackHistory
 
@@ -27,23 +28,31 @@ FALLBACK_BODY_HEIGHT_M = 1.72
 
 
 class GroundHistory:
-    """Each track's ground positions over time, sampled at the model's 2 Hz steps."""
+    """Each track's ground positions and their noise (σ per axis, metres) over time, sampled at
+    the model's 2 Hz steps."""
 
     def __init__(
         self, fps: float, max_gap_s: float, forget_after_s: float, steps: int, step_s: float
     ) -> None:
         self._h = TrackHistory(fps, max_gap_s, forget_after_s, steps, step_s)
 
-    def add(self, ids: np.ndarray, time_s: float, xy: np.ndarray) -> None:
-        for tid, p in zip(ids, xy, strict=True):
-            row = [p[0], p[1], 1.0] if np.isfinite(p).all() else [0.0, 0.0, 0.0]
-            self._h.add(int(tid), time_s, np.array([row]))
+    def add(
+        self, ids: np.ndarray, time_s: float, xy: np.ndarray, sigma: np.ndarray | None = None
+    ) -> None:
+        s = np.zeros(len(ids)) if sigma is None else np.nan_to_num(sigma, nan=0.0)
+        for tid, p, si in zip(ids, xy, s, strict=True):
+            if np.isfinite(p).all():
+                rows = [[p[0], p[1], 1.0], [si, 0.0, 1.0]]
+            else:
+                rows = [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]
+            self._h.add(int(tid), time_s, np.array(rows))
 
-    def steps(self, ids: np.ndarray, time_s: float) -> tuple[np.ndarray, np.ndarray]:
+    def steps(self, ids: np.ndarray, time_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(M, T, 2) positions of the last T steps ending at ``time_s`` (oldest first, NaN
-        before the run of known steps that ends now) and the length of that run."""
+        before the run of known steps that ends now), (M, T) their σ, and the run's length."""
         T = self._h.steps
         out = np.full((len(ids), T, 2), np.nan)
+        sigma = np.full((len(ids), T), np.nan)
         counts = np.zeros(len(ids), np.int64)
         for i, tid in enumerate(ids):
             win, n = self._h.window(int(tid), time_s)
@@ -51,8 +60,9 @@ class GroundHistory:
             run = n - int(np.flatnonzero(~known)[-1]) - 1 if not known.all() else n
             if run:
                 out[i, T - run :] = win[n - run : n, 0, :2]
+                sigma[i, T - run :] = win[n - run : n, 1, 0]
             counts[i] = run
-        return out, counts
+        return out, sigma, counts
 
     def forget_stale(self, now_s: float) -> None:
         self._h.forget_stale(now_s)
@@ -108,7 +118,11 @@ class TrajectoryStage:
         self.positions = positions
         self.pose_std_deg = pose_std_deg
         self.feet = feet
-        self.predict = mt.predict if predictor == "mt" else rule_predictor(predictor, mt)
+        if predictor == "mt":
+            self.predict = mt.predict
+        else:
+            rule = rule_predictor(predictor, mt)
+            self.predict = lambda obs, sigma=None: rule(obs)
 
     def __call__(
         self,
@@ -121,10 +135,10 @@ class TrajectoryStage:
         """windows (M, T, 17, 3) undistorted keypoints ending at this frame, lengths (M,),
         boxes (M, 4) of this frame → per-track arrays of :class:`Trajectories`."""
         bev, b, distance = self._place(windows, lengths, boxes)
-        self.positions.add(ids, time_s, bev)
-        steps, n = self.positions.steps(ids, time_s)
+        self.positions.add(ids, time_s, bev, SIGMA_PER_B * b)
+        steps, sigma, n = self.positions.steps(ids, time_s)
         speed, heading = self._motion(steps, n)
-        pred, closest_m, closest_s = self._predict(steps, n)
+        pred, closest_m, closest_s = self._predict(steps, sigma, n)
         return {
             "bev": bev,
             "distance_m": distance,
@@ -170,7 +184,7 @@ class TrajectoryStage:
             heading[two] = np.degrees(np.arctan2(v[:, 1], v[:, 0]))
         return speed, heading
 
-    def _predict(self, steps, n) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _predict(self, steps, sigma, n) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         m = len(n)
         pred = np.full((m, self.pred_steps, 2), np.nan)
         closest_m = np.full(m, np.nan)
@@ -179,7 +193,7 @@ class TrajectoryStage:
         if not full.any():
             return pred, closest_m, closest_s
         obs = steps[full][:, -self.obs_steps :].astype(np.float32)
-        pred[full] = self.predict(obs)
+        pred[full] = self.predict(obs, sigma[full][:, -self.obs_steps :].astype(np.float32))
         gap = np.linalg.norm(pred[full] - self.camera.center_world[:2], axis=-1)  # (F, P)
         k = np.nanargmin(np.where(np.isfinite(gap), gap, np.inf), axis=1)
         closest_m[full] = gap[np.arange(len(k)), k]
