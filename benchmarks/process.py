@@ -30,6 +30,9 @@ Four parts, each printing a table:
 * **batch**: the YOLO backend's :meth:`batch` on ``--batch-frames`` frames at batch 1, 2 and 4:
   CPU and wall time per frame, and the largest keypoint difference from batch 1.
 
+Before the whole-process parts, mtvideo's modules are byte-compiled when
+``PYTHONDONTWRITEBYTECODE`` is set, as pip compiles an installed package (and Ultralytics).
+
 Wall times on a shared VM include waiting for a core; CPU times (user + system of the whole
 process) do not, so the tables give both. Run it with ``OMP_NUM_THREADS=1`` on a machine shared
 with others, as for the tables in the README.
@@ -180,6 +183,24 @@ class Outputs:
     def __call__(self) -> Path:
         self.count += 1
         return self.root / f"run{self.count}"
+
+
+def byte_compile_mtvideo(console) -> None:
+    """Write mtvideo's bytecode cache, as ``pip install`` does for every installed package.
+
+    Under ``PYTHONDONTWRITEBYTECODE`` (set on the development VM) Python never caches the
+    bytecode of an editable checkout, so every ``mtvideo process`` would compile mtvideo's own
+    modules from source again (about 0.25 s of CPU there), while Ultralytics' files were
+    compiled when pip installed them. An ordinary environment caches them on the first run."""
+    import compileall
+
+    import mtvideo
+
+    if not sys.flags.dont_write_bytecode:
+        return
+    package = Path(mtvideo.__file__).parent
+    compileall.compile_dir(str(package), quiet=1)
+    console.print(f"PYTHONDONTWRITEBYTECODE is set: byte-compiled {package} as pip would")
 
 
 def mtvideo_cmd(args: argparse.Namespace, video: Path, out: Path, *extra: str) -> list[str]:
@@ -392,6 +413,8 @@ def main() -> None:
     from rich.console import Console
 
     console = Console(width=max(Console().width, 120))
+    if "ultralytics" in parts or "fps25" in parts:  # whole processes: start-up counts
+        byte_compile_mtvideo(console)
     with tempfile.TemporaryDirectory(prefix="mtvideo-bench-") as tmp:
         if "stages" in parts:
             stages_part(args, console)

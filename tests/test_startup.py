@@ -37,3 +37,16 @@ def test_help_is_light():
     )
     loaded = _imported_after(code)
     assert not loaded & set(HEAVY), sorted(loaded & set(HEAVY))
+
+
+def test_the_command_exits_without_a_final_collection():
+    """``mtvideo`` freezes its heap before the interpreter shuts down (the final collections
+    over torch's objects were two thirds of the shutdown); exit handlers still run after it."""
+    code = (
+        "import atexit, gc, sys\n"
+        "atexit.register(lambda: print('frozen', gc.get_freeze_count() > 0))\n"
+        "sys.argv = ['mtvideo', '--version']\n"
+        "from mtvideo.cli import main\nmain()"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split()[-2:] == ["frozen", "True"], out.stdout
