@@ -50,6 +50,7 @@ def main() -> None:
         history = list(payload.get("history", []))
     obs, pred, dt = base.obs_len, base.pred_len, base.step_s
     config = {**PREDICTOR_CONFIG, "obs_len": obs, "pred_len": pred}
+    torch.manual_seed(args.seed)  # the initial weights too: the run repeats bit for bit
     predictor = make_module("predictor", "transformer", config)
     train = windows_of(args.eth_ucy, TRAIN_SCENES, obs, pred, dt)
     val = windows_of(args.eth_ucy, VAL_SCENES, obs, pred, dt)
@@ -58,9 +59,10 @@ def main() -> None:
     )
     t0 = time.perf_counter()
 
-    def report(step: int, clean: float, noisy: float) -> None:
+    def report(step: int, clean: tuple, noisy: tuple) -> None:
         m = (time.perf_counter() - t0) / 60
-        print(f"step {step:5d}  val ADE exact {clean:.4f}  0.3 m noise {noisy:.4f}  ({m:.1f} min)")
+        exact, noise = "/".join(f"{v:.4f}" for v in clean), "/".join(f"{v:.4f}" for v in noisy)
+        print(f"step {step:5d}  val ADE/FDE exact {exact}  0.3 m noise {noise}  ({m:.1f} min)")
 
     print(f"{len(train)} training windows ({', '.join(TRAIN_SCENES)}), {len(val)} validation")
     entry = train_on_motion(predictor, train, val, settings, on_validate=report)

@@ -14,8 +14,9 @@ level drawn per window, and is told that level:
   log-uniformly, jittered per step, and noise that is partly correlated from step to step (an
   AR(1) process, as a localizer's errors are: the same person seen the same way errs the same way
   twice). The future is always exact.
-* **Selection**: the validation scene is scored from exact positions and with 0.3 m noise; the
-  step with the lowest sum of the two ADEs is kept.
+* **Loss and selection**: ADE plus FDE (the far end matters as much as the mean: trained on ADE
+  alone, the predictor traded the one for the other). The validation scene is scored from exact
+  positions and with 0.3 m noise; the step with the lowest sum of the four errors is kept.
 
 The scenes eth and hotel are never used (they are the held-out test of ``evaluate-predictor``).
 """
@@ -84,6 +85,7 @@ class MotionSettings:
     speed_min: float = 0.75
     speed_max: float = 2.6
     validate_every: int = 250
+    fde_weight: float = 1.0  # loss = ADE + w·FDE: the far end matters as much as the mean
     seed: int = 1
     max_grad_norm: float = 1.0
 
@@ -112,15 +114,23 @@ def augment(w: torch.Tensor, settings: MotionSettings, gen: torch.Generator) -> 
 
 
 @torch.no_grad()
-def ade(predictor, windows: torch.Tensor, obs: int, noise_m: float, seed: int = 0) -> float:
-    """Mean ADE of ``predictor`` on ``windows`` with Gaussian noise ``noise_m`` on the observed
-    steps (seeded), the predictor told the level."""
+def errors(
+    predictor, windows: torch.Tensor, obs: int, noise_m: float, seed: int = 0
+) -> tuple[float, float]:
+    """Mean ADE and FDE of ``predictor`` on ``windows`` with Gaussian noise ``noise_m`` on the
+    observed steps (seeded), the predictor told the level."""
     gen = torch.Generator().manual_seed(seed)
     seen = windows[:, :obs] + noise_m * torch.randn(windows[:, :obs].shape, generator=gen)
     sigma = torch.full(seen.shape[:2], float(noise_m))
     anchor = seen[:, -1:]
     out = predictor(seen - anchor, sigma) + anchor
-    return float(torch.linalg.vector_norm(out - windows[:, obs:], dim=-1).mean())
+    err = torch.linalg.vector_norm(out - windows[:, obs:], dim=-1)
+    return float(err.mean()), float(err[:, -1].mean())
+
+
+def ade(predictor, windows: torch.Tensor, obs: int, noise_m: float, seed: int = 0) -> float:
+    """Mean ADE of :func:`errors`."""
+    return errors(predictor, windows, obs, noise_m, seed)[0]
 
 
 def train_on_motion(
@@ -129,7 +139,7 @@ def train_on_motion(
     val: torch.Tensor | None,
     settings: MotionSettings = MotionSettings(),
     noise: NoiseModel = NoiseModel(),
-    on_validate: Callable[[int, float, float], None] | None = None,
+    on_validate: Callable[[int, tuple, tuple], None] | None = None,
 ) -> dict:
     """Train ``predictor`` (a noise-aware :class:`~mtvideo.model.predictor.Predictor`) in place
     on true windows (N, obs + pred, 2); keeps the best validation step (with ``val`` None: the
@@ -147,10 +157,11 @@ def train_on_motion(
             best = (math.nan, step, None)
             return
         predictor.eval()
-        clean, noisy = ade(predictor, val, obs, 0.0), ade(predictor, val, obs, VAL_NOISE_M)
-        curve.append({"step": step, "val_ade_clean_m": clean, "val_ade_noisy_m": noisy})
-        if clean + noisy < best[0]:
-            best = (clean + noisy, step, copy.deepcopy(predictor.state_dict()))
+        clean, noisy = errors(predictor, val, obs, 0.0), errors(predictor, val, obs, VAL_NOISE_M)
+        curve.append({"step": step, "val_clean_m": clean, "val_noisy_m": noisy})
+        metric = sum(clean) + sum(noisy)
+        if metric < best[0]:
+            best = (metric, step, copy.deepcopy(predictor.state_dict()))
         if on_validate:
             on_validate(step, clean, noisy)
         predictor.train()
@@ -163,7 +174,10 @@ def train_on_motion(
         e, sigma = noise.draw(len(w), obs, gen)
         seen = w[:, :obs] + e
         anchor = seen[:, -1:]
-        loss = trajectory_loss(predictor(seen - anchor, sigma) + anchor, w[:, obs:])
+        out = predictor(seen - anchor, sigma) + anchor
+        loss = trajectory_loss(out, w[:, obs:])
+        if settings.fde_weight:
+            loss = loss + settings.fde_weight * trajectory_loss(out[:, -1:], w[:, -1:])
         opt.zero_grad(set_to_none=True)
         loss.backward()
         torch.nn.utils.clip_grad_norm_(predictor.parameters(), settings.max_grad_norm)
@@ -178,7 +192,7 @@ def train_on_motion(
         "settings": settings.to_dict(),
         "noise": asdict(noise),
         "data": {"train": list(TRAIN_SCENES), "val": list(VAL_SCENES), "windows": len(train)},
-        "metric": f"val ADE clean + val ADE at {VAL_NOISE_M} m noise",
+        "metric": f"val ADE + FDE, exact and at {VAL_NOISE_M} m noise",
         "best_step": best[1],
         "best_metric": best[0],
         "val_curve": curve,
