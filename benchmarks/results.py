@@ -1,17 +1,22 @@
 """The results table of the shipped model, every row computed here from checkpoints and data.
 
-    python benchmarks/results.py --data runs/train/synth --runs runs/train [--eth-steps 1500]
+    python benchmarks/results.py --data runs/train/synth --runs runs/train
     python benchmarks/results.py --render     # only rewrite the documents from docs/results.json
 
 1. Held-out synthetic test split: localization ADE and prediction ADE/FDE (m) for the rows of the
    paper's tables 1-4 (MonoLoco-style single frame, MT without L_dir, MT; training orders L→T,
    L→LT, L→T→LT; constant-velocity and Kalman predictors fed by each localizer), overall and by
-   distance bin; and the camera-aware ground fusion on and off.
-2. ETH/UCY from true positions, leave one scene out (obs 4 / pred 6 at 2 Hz): a predictor
-   trained on the other scenes vs constant velocity vs Kalman; and the shipped predictor on the
-   scenes it never saw.
-3. Distance error on the real OpenPifpaf keypoints of KITTI (``train.json``, never used for
-   training): the shipped localizer vs the pinhole height prior r = f·1.7 m / keypoint height.
+   distance bin; and the camera-aware ground fusion on and off. The ablation models come from
+   ``scripts/train_default.sh``'s runs; where ``--runs`` lacks their checkpoints, their rows are
+   carried over from docs/results.json with the run they were measured in (they do not depend on
+   the shipped file). The shipped model's rows are always computed here.
+2. ETH/UCY eth and hotel (scenes the shipped predictor never saw), obs 4 / pred 6 at 2 Hz, from
+   true positions and with 0.3 m of noise on the observed steps: the shipped predictor vs
+   constant velocity vs Kalman (``mtvideo evaluate-predictor``'s protocol and seed).
+3. Distance error on the real OpenPifpaf keypoints of KITTI (``train.json``) through the
+   pipeline's keypoint rule (confidence >= 0.15) and from every keypoint: the shipped localizer vs
+   the pinhole height prior r = f·1.7 m / keypoint height with its best single factor fitted on
+   the same file (``mtvideo evaluate``'s rows).
 
 Writes ``docs/results.md`` and ``docs/results.json`` and replaces the table between the results
 markers of ``README.md`` and ``docs/model_card.md``.
@@ -22,9 +27,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import multiprocessing
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -53,7 +56,15 @@ def _rule_predictor(kind: str):
     return make_module("predictor", kind, None)
 
 
-def synthetic_rows(data_dir: Path, runs: Path, shipped: Path) -> tuple[list[dict], dict]:
+#: the ablation checkpoints of scripts/train_default.sh that table 1 compares with the shipped file
+ABLATIONS = ("L_monoloco.pt", "L_nodir.pt", "T.pt", "LT_from_L.pt")
+SHIPPED_ROW = "MT (shipped)"
+SHIPPED_ORDER_ROW = "shipped"
+
+
+def synthetic_rows(
+    data_dir: Path, runs: Path, shipped: Path, recorded: dict
+) -> tuple[list[dict], dict]:
     from mtvideo.model.batches import prepare
     from mtvideo.model.data import read_dataset
     from mtvideo.model.evaluate import evaluate
@@ -68,23 +79,42 @@ def synthetic_rows(data_dir: Path, runs: Path, shipped: Path) -> tuple[list[dict
         return evaluate(model, prepared[zm]).to_dict()
 
     mt = _load(shipped)
-    t_model = _load(runs / "T.pt")
-    rows: list[dict] = []
-    locs = {
-        "MonoLoco (single frame)": _load(runs / "L_monoloco.pt"),
-        "MT w/o L_dir": _load(runs / "L_nodir.pt"),
-        "MT": mt,
-    }
-    for name, loc in locs.items():
-        predictor = mt.predictor if name == "MT" else t_model.predictor
-        label = "MT (shipped, L→T→LT)" if name == "MT" else f"{name} + MT predictor"
-        rows.append({"table": "localizers", "row": label, **ev(_combine(loc, predictor))})
-        for kind, pname in (("kalman", "Kalman"), ("cv", "constant velocity")):
-            rows.append({"table": "rule predictors", "row": f"{name} + {pname}",
-                         **ev(_combine(loc, _rule_predictor(kind)))})  # fmt: skip
-    for label, ckpt in (("L→T", runs / "T.pt"), ("L→LT", runs / "LT_from_L.pt"),
-                        ("L→T→LT (shipped)", shipped)):  # fmt: skip
-        rows.append({"table": "training order", "row": label, **ev(_load(ckpt))})
+    shipped_rows = [{"table": "localizers", "row": SHIPPED_ROW, **ev(mt)}]
+    for kind, pname in (("kalman", "Kalman"), ("cv", "constant velocity")):
+        shipped_rows.append({"table": "rule predictors", "row": f"MT + {pname}",
+                             **ev(_combine(mt, _rule_predictor(kind)))})  # fmt: skip
+    shipped_rows.append({**shipped_rows[0], "table": "training order", "row": SHIPPED_ORDER_ROW})
+    if all((runs / name).is_file() for name in ABLATIONS):
+        t_model = _load(runs / "T.pt")
+        ablations: list[dict] = []
+        locs = {
+            "MonoLoco (single frame)": runs / "L_monoloco.pt",
+            "MT w/o L_dir": runs / "L_nodir.pt",
+        }
+        for name, path in locs.items():
+            loc = _load(path)
+            ablations.append({"table": "localizers", "row": f"{name} + MT predictor",
+                              **ev(_combine(loc, t_model.predictor))})  # fmt: skip
+            for kind, pname in (("kalman", "Kalman"), ("cv", "constant velocity")):
+                ablations.append({"table": "rule predictors", "row": f"{name} + {pname}",
+                                  **ev(_combine(loc, _rule_predictor(kind)))})  # fmt: skip
+        for label, ckpt in (("L→T", runs / "T.pt"), ("L→LT", runs / "LT_from_L.pt")):
+            ablations.append({"table": "training order", "row": label, **ev(_load(ckpt))})
+        for row in ablations:
+            row["measured"] = "this run"
+    else:  # the ablations do not depend on the shipped file: keep their recorded rows
+        shipped_labels = {r["row"] for r in shipped_rows} | {"MT (shipped, L→T→LT)"}
+        ablations = []
+        for r in recorded.get("synthetic", []):
+            if r["row"] in shipped_labels:
+                continue
+            row = dict(r)
+            if row["row"] == "L→T→LT (shipped)":  # shipped until its predictor was replaced
+                row["row"] = "L→T→LT"
+            row.setdefault("measured", recorded.get("meta", "an earlier run"))
+            ablations.append(row)
+    order = ("localizers", "rule predictors", "training order")
+    rows = sorted(ablations + shipped_rows, key=lambda r: order.index(r["table"]))
     fusion = ground_fusion_rows(mt, test)
     return rows, fusion
 
@@ -97,6 +127,7 @@ def ground_fusion_rows(mt, data) -> dict:
     The localizer is causal, so its first 4 steps here are what it gives on the 4 observed steps
     alone: the predictors see exactly the input ``mtvideo process`` gives them."""
     from mtvideo.model.evaluate import BINS
+    from mtvideo.model.predictor import SIGMA_PER_B
     from mtvideo.pipeline.fusion import fuse_distance, ground_distance_arrays
 
     full = np.asarray(data.valid).all(axis=1)
@@ -130,17 +161,18 @@ def ground_fusion_rows(mt, data) -> dict:
             kps[sl].reshape(-1, 17, 3),
             loc.box_size_m[..., 0].reshape(-1),
         )
-        rf, _ = fuse_distance(r.reshape(-1), b.reshape(-1), rg, sg)
+        rf, bf = fuse_distance(r.reshape(-1), b.reshape(-1), rg, sg)
         scale = (rf / np.maximum(r.reshape(-1), 1e-6)).reshape(m, T, 1)
-        for key, cam in (("off", xyz), ("on", xyz * scale)):
+        fused = (("off", xyz, b), ("on", xyz * scale, bf.reshape(m, T)))
+        for key, cam, scale_b in fused:
             world = np.einsum("ntij,ntj->nti", R[sl], cam) + C[sl]
             errs[key].append(np.linalg.norm(world[..., :2] - truth[sl][..., :2], axis=-1))
             seen = torch.as_tensor(world[:, :obs, :2], dtype=torch.float32)
-            anchor = seen[:, -1:]
+            sigma = torch.as_tensor(SIGMA_PER_B * scale_b[:, :obs], dtype=torch.float32)
             future = truth[sl][:, obs : obs + mt.pred_len, :2]
             for name, predictor in predictors.items():
-                with torch.no_grad():
-                    out = (predictor(seen - anchor) + anchor).numpy()
+                with torch.no_grad():  # as the pipeline does: each step's noise from its b
+                    out = mt.predict_relative(seen, predictor, sigma).numpy()
                 pred_errs[key][name].append(np.linalg.norm(out - future, axis=-1))
         dists.append(np.linalg.norm(truth[sl] - C[sl], axis=-1))
     d = np.concatenate(dists).reshape(-1)
@@ -158,94 +190,54 @@ def ground_fusion_rows(mt, data) -> dict:
     return out
 
 
-def _train_predictor(train: np.ndarray, steps: int, seed: int = 0):
-    """A fresh MT predictor trained on true-position windows (N, 10, 2), relative to step 4.
-
-    The released architecture with the residual output (corrections to constant velocity), a
-    fixed number of steps and no model selection: the held-out scene is only ever tested on.
-    """
-    from mtvideo.model.checkpoint import make_module
-    from mtvideo.model.losses import trajectory_loss
-
-    torch.manual_seed(seed)
-    pred = make_module("predictor", "transformer", {"residual": "cv"})
-    opt = torch.optim.Adam(pred.parameters(), lr=1e-4)
-    x = torch.as_tensor(train, dtype=torch.float32)
-    g = torch.Generator().manual_seed(seed)
-    pred.train()
-    for _ in range(steps):
-        idx = torch.randint(0, len(x), (64,), generator=g)
-        w = x[idx]
-        # random rotations: the scenes' frames have no meaning
-        a = torch.rand(len(w), generator=g) * 2 * math.pi
-        rot = torch.stack([torch.cos(a), -torch.sin(a), torch.sin(a), torch.cos(a)], 1)
-        w = w @ rot.view(-1, 2, 2).transpose(1, 2)
-        anchor = w[:, 3:4]
-        out = pred(w[:, :4] - anchor)
-        loss = trajectory_loss(out, w[:, 4:] - anchor)
-        opt.zero_grad()
-        loss.backward()
-        torch.nn.utils.clip_grad_norm_(pred.parameters(), 1.0)
-        opt.step()
-    return pred.eval()
+#: the scenes the shipped predictor never saw, and the noise of the second column (m per axis)
+ETH_SCENES = ("biwi_eth", "biwi_hotel")
+ETH_NOISE_M = 0.3
 
 
-@torch.no_grad()
-def _ade_fde(predictor, windows: np.ndarray) -> tuple[float, float]:
-    x = torch.as_tensor(windows, dtype=torch.float32)
-    anchor = x[:, 3:4]
-    out = predictor(x[:, :4] - anchor) + anchor
-    err = torch.linalg.vector_norm(out - x[:, 4:], dim=-1)
-    return float(err.mean()), float(err[:, -1].mean())
+def eth_ucy_rows(shipped: Path) -> list[dict]:
+    """``mtvideo evaluate-predictor`` on eth and hotel, from true and from noisy positions."""
+    from mtvideo.evaluation.predictor import evaluate_predictors, trajectory_windows
 
-
-def _fold_row(fold, shipped: Path, steps: int) -> dict:
-    """One leave-one-scene-out fold (runs in a worker process, one torch thread)."""
-    torch.set_num_threads(1)
-    held, train, test = fold
-    row = {"scene": held, "windows": len(test)}
-    if steps > 0:  # a fresh predictor per fold: about 0.4 s a step on one CPU core
-        row["MT predictor (LOSO)"] = _ade_fde(_train_predictor(train, steps), test)
-    row["constant velocity"] = _ade_fde(_rule_predictor("cv").eval(), test)
-    row["Kalman"] = _ade_fde(_rule_predictor("kalman").eval(), test)
-    if held in ("eth", "hotel"):  # never seen by the shipped model (test split)
-        row["shipped MT predictor"] = _ade_fde(_load(shipped).predictor.eval(), test)
-    return row
-
-
-def eth_ucy_rows(shipped: Path, steps: int, pool) -> list:
-    """Futures of the four folds' rows, computed in ``pool`` while the caller does other work."""
-    from mtvideo.synth.trajectories import loso_folds
-
-    return [pool.submit(_fold_row, fold, shipped, steps) for fold in loso_folds(SHARED / "eth_ucy")]
+    mt = _load(shipped)
+    rows = []
+    for scene in ETH_SCENES:
+        windows = trajectory_windows(SHARED / "eth_ucy" / f"{scene}.txt")
+        row: dict = {"scene": scene, "windows": len(windows)}
+        for key, noise in (("exact", 0.0), ("noisy", ETH_NOISE_M)):
+            res = evaluate_predictors(windows, ("mt", "cv", "kalman"), noise, 0, mt)
+            row[key] = {n: [v["ade_m"], v["fde_m"]] for n, v in res["predictors"].items()}
+        rows.append(row)
+    return rows
 
 
 def kitti_rows(shipped: Path) -> dict:
+    """``mtvideo evaluate --data train.json`` through the pipeline rule and from every keypoint."""
     from mtvideo.model.convert import from_kitti_json
-    from mtvideo.model.evaluate import BINS
+    from mtvideo.model.evaluate import evaluate
+    from mtvideo.pose.base import model_keypoint_threshold
 
     data = from_kitti_json(SHARED / "kitti_pifpaf" / "train.json")
     mt = _load(shipped)
-    kps = np.asarray(data.keypoints)  # (N, 1, 17, 3)
-    K = np.asarray(data.K)
-    loc = mt.localize(kps, K)
-    r_hat = loc.distance_m[:, 0]
-    truth = np.asarray(data.pos_world)[:, 0]
-    C = np.asarray(data.cam_center)[:, 0]
-    r = np.linalg.norm(truth - C, axis=-1)
-    k = kps[:, 0]
-    vis = k[:, :, 2] > 0
-    ys = np.where(vis, k[:, :, 1], np.nan)
-    h_px = np.nanmax(ys, axis=1) - np.nanmin(ys, axis=1)
-    r_prior = K[:, 1, 1] * 1.7 / np.maximum(h_px, 1.0)
-    out = {"instances": len(r)}
-    for name, est in (("shipped localizer", r_hat), ("height prior", r_prior)):
-        e = np.abs(est - r)
-        res = {"overall": float(np.mean(e)), "median": float(np.median(e))}
-        for lo, hi, label in BINS:
-            sel = (r >= lo) & (r < hi)
-            res[label] = float(e[sel].mean()) if sel.any() else math.nan
-        out[name] = res
+    threshold = model_keypoint_threshold("openpifpaf")
+    out: dict = {"instances": len(data), "kp_threshold": threshold}
+    for key, rule in (("pipeline rule", threshold), ("every keypoint", None)):
+        res = evaluate(mt, data, kp_threshold=rule).to_dict()
+        prior = res["baselines"]["height prior"]
+        out[key] = {
+            "shipped localizer": {
+                "overall": res["overall"]["dist_err"],
+                "rel_pct": res["overall"]["dist_rel_err"],
+                "coverage": res["overall"]["dist_coverage"],
+                **{b: m["dist_err"] for b, m in res["bins"].items()},
+            },
+            "height prior": {
+                "overall": prior["dist_err"],
+                "rel_pct": prior["dist_rel_err"],
+                "factor": prior["factor"],
+                "unscaled": prior["dist_err_unscaled"],
+            },
+        }
     return out
 
 
@@ -262,7 +254,7 @@ def _bin_table(first: list[str], rows: list[tuple[list[str], dict]], bins) -> li
     return lines
 
 
-def markdown(rows, fusion, eth, kitti, meta, eth_steps: int) -> str:
+def markdown(rows, fusion, eth, kitti, meta) -> str:
     bins = ("0-10 m", "10-20 m", "20-30 m", ">30 m")
     lines = [
         f"Produced by `python benchmarks/results.py` ({meta}).",
@@ -277,6 +269,7 @@ def markdown(rows, fusion, eth, kitti, meta, eth_steps: int) -> str:
         + " |",
         "|---|---|---|---|---|---|" + "---|" * len(bins),
     ]
+    carried = sorted({r["measured"] for r in rows if r.get("measured", "this run") != "this run"})
     for r in rows:
         o = r["overall"]
         lines.append(
@@ -286,6 +279,13 @@ def markdown(rows, fusion, eth, kitti, meta, eth_steps: int) -> str:
             + " | ".join(_fmt(r["bins"].get(b, {}).get("loc_ade")) for b in bins)
             + " |"
         )
+    if carried:
+        lines += [
+            "",
+            "The ablation rows (all but the shipped model's) were measured in an earlier run "
+            f"({'; '.join(carried)}) of the same code on the same data: they do not depend on the "
+            "shipped file, and their checkpoints come from `scripts/train_default.sh`.",
+        ]
     lines += [
         "",
         f"Camera-aware ground fusion (shipped localizer, {fusion['sequences']} fully detected "
@@ -309,42 +309,43 @@ def markdown(rows, fusion, eth, kitti, meta, eth_steps: int) -> str:
         for k, label in labels:
             cells = ["/".join(_fmt(v) for v in fusion[k]["prediction"][n]) for n in names]
             lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    names = (("mt", "shipped MT predictor"), ("cv", "constant velocity"), ("kalman", "Kalman"))
     lines += [
         "",
-        "**2. ETH/UCY from true positions**, leave one scene out, obs 4 / pred 6 at 2 Hz, "
-        "ADE/FDE (m). MT predictor (LOSO): the released architecture with the residual output",
-        "(corrections to constant velocity), trained from scratch on the true positions of the "
-        f"other scenes for {eth_steps} steps of 64 windows, without model selection. The shipped",
-        "predictor never saw eth and hotel (the test split); univ was in its training split and "
-        "zara1 in its validation split, so it is scored on eth and hotel only. Why no learned "
-        "predictor beats constant velocity here: `python benchmarks/eth_transfer.py`.",
+        "**2. ETH/UCY eth and hotel** (scenes the shipped predictor never saw), every window of 4 "
+        "observed + 6 future steps at 2 Hz, ADE/FDE (m), `mtvideo evaluate-predictor`: from true "
+        f"positions, and with Gaussian noise of {ETH_NOISE_M} m per axis on the observed steps "
+        "(seed 0; the MT predictor is told the level, as the pipeline tells it each position's "
+        "uncertainty).",
         "",
-        "| held-out scene | windows | MT predictor (LOSO) | constant velocity | Kalman "
-        "| shipped MT predictor |",
-        "|---|---|---|---|---|---|",
+        "| scene | windows | input | " + " | ".join(label for _, label in names) + " |",
+        "|---|---|---|" + "---|" * len(names),
     ]
-    keys = ("MT predictor (LOSO)", "constant velocity", "Kalman", "shipped MT predictor")
     for e in eth:
-        cells = ["/".join(_fmt(v) for v in e[key]) if key in e else "–" for key in keys]
-        lines.append(f"| {e['scene']} | {e['windows']} | " + " | ".join(cells) + " |")
-    cells = []  # the classic ETH/UCY summary: the unweighted mean over the held-out scenes
-    for key in keys:
-        vals = [e[key] for e in eth if key in e]
-        full = len(vals) == len(eth) and len(eth) > 1
-        means = [_fmt(float(np.mean(v))) for v in zip(*vals, strict=True)] if full else []
-        cells.append("/".join(means) or "–")
-    windows = sum(e["windows"] for e in eth)
-    lines.append(f"| mean of the scenes | {windows} | " + " | ".join(cells) + " |")
+        for key, label in (("exact", "true positions"), ("noisy", f"{ETH_NOISE_M} m noise")):
+            cells = ["/".join(_fmt(v) for v in e[key][n]) for n, _ in names]
+            lines.append(f"| {e['scene']} | {e['windows']} | {label} | " + " | ".join(cells) + " |")
     lines += [
         "",
         f"**3. Real OpenPifpaf keypoints on KITTI** ({kitti['instances']} instances of "
-        "`train.json`, never trained on): mean |r̂ − r| (m).",
+        "`train.json`, `mtvideo evaluate`): mean |r̂ − r| (m), relative error, and for the "
+        "localizer the share of errors within ln 2·b (0.5 when b is honest). Pipeline rule: the "
+        f"keypoints under confidence {kitti['kp_threshold']} are dropped, as `mtvideo process` "
+        "drops them. Height prior: r = f·1.7 m / keypoint height, times its best single factor "
+        "fitted on this file.",
         "",
+        "| keypoints | method | mean | rel. % | coverage / factor | " + " | ".join(bins) + " |",
+        "|---|---|---|---|---|" + "---|" * len(bins),
     ]
-    lines += _bin_table(["method", "mean", "median"],
-                        [([key, _fmt(kitti[key]["overall"]), _fmt(kitti[key]["median"])],
-                          kitti[key]) for key in ("shipped localizer", "height prior")],
-                        bins)  # fmt: skip
+    for key in ("pipeline rule", "every keypoint"):
+        loc, prior = kitti[key]["shipped localizer"], kitti[key]["height prior"]
+        lines.append(f"| {key} | shipped localizer | {_fmt(loc['overall'])} | "
+                     f"{_fmt(loc['rel_pct'], 1)} | {_fmt(loc['coverage'], 2)} | "
+                     + " | ".join(_fmt(loc[b]) for b in bins) + " |")  # fmt: skip
+        dashes = " | ".join("–" * len(bins))
+        lines.append(f"| {key} | height prior × {_fmt(prior['factor'], 3)} | "
+                     f"{_fmt(prior['overall'])} | {_fmt(prior['rel_pct'], 1)} | "
+                     f"{_fmt(prior['factor'], 3)} | {dashes} |")  # fmt: skip
     return "\n".join(lines) + "\n"
 
 
@@ -373,9 +374,6 @@ def main() -> None:
                         help="only rewrite the documents from docs/results.json")  # fmt: skip
     parser.add_argument("--shipped", type=Path,
                         default=REPO / "mtvideo" / "weights" / "monotransmotion.pt")  # fmt: skip
-    parser.add_argument("--eth-steps", type=int, default=1500,
-                        help="steps of a fresh MT predictor per fold (0: skip)")  # fmt: skip
-    parser.add_argument("--workers", type=int, default=2, help="processes for the LOSO folds")
     parser.add_argument("--no-write", action="store_true", help="only print")
     args = parser.parse_args()
     if args.render:
@@ -384,13 +382,14 @@ def main() -> None:
     if args.data is None or args.runs is None:
         parser.error("--data and --runs are required (or --render)")
     t0 = time.perf_counter()
-    torch.set_num_threads(1)  # one thread per process: OpenMP threads stall on a busy machine
-    ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=args.workers, mp_context=ctx) as pool:
-        futures = eth_ucy_rows(args.shipped, args.eth_steps, pool)
-        rows, fusion = synthetic_rows(args.data, args.runs, args.shipped)
-        kitti = kitti_rows(args.shipped)
-        eth = [f.result() for f in futures]
+    torch.set_num_threads(1)  # one thread: OpenMP threads stall on a busy machine
+    results_json = REPO / "docs" / "results.json"
+    recorded = (
+        json.loads(results_json.read_text(encoding="utf-8")) if results_json.is_file() else {}
+    )
+    eth = eth_ucy_rows(args.shipped)
+    kitti = kitti_rows(args.shipped)
+    rows, fusion = synthetic_rows(args.data, args.runs, args.shipped, recorded)
     meta = f"data {args.data.name}, {time.perf_counter() - t0:.0f} s"
     synth_meta = json.loads((args.data / "meta.json").read_text(encoding="utf-8"))
     record = {
@@ -400,7 +399,6 @@ def main() -> None:
         "eth_ucy": eth,
         "kitti": kitti,
         "meta": meta,
-        "eth_steps": args.eth_steps,
     }
     if args.no_write:
         print(_markdown_of(record))
@@ -412,7 +410,7 @@ def main() -> None:
 
 def _markdown_of(record: dict) -> str:
     return markdown(record["synthetic"], record["ground_fusion"], record["eth_ucy"],
-                    record["kitti"], record["meta"], record["eth_steps"])  # fmt: skip
+                    record["kitti"], record["meta"])  # fmt: skip
 
 
 def render(record: dict) -> None:
