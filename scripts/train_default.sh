@@ -51,5 +51,31 @@ wait
     --epochs "$LT_EPOCHS" --batch-size 32 --lambda-dir "$LAMBDA_DIR" --clean-fraction "$CLEAN" \
     > "$runs/LT_from_L.log" 2>&1 &
 wait
+# Stage LK (with KITTI=path/to/train.json): the LT localizer fine-tuned on what the pipeline
+# feeds it: OpenPifpaf's keypoint rule, lower bodies hidden in 15 % of the sequences, and KITTI's
+# real frames (mirrored too) beside the first 6000 training sequences; one epoch. Five more runs
+# leave one fold of KITTI's images out each, for the out-of-fold number
+# (`mtvideo evaluate --data $KITTI --model $runs/LK.fI.pt --fold I/5`).
+if [[ -n ${KITTI:-} ]]; then
+    "$bin/python" - "$data" "$runs/synth6k" <<'PY'
+import sys
+import numpy as np
+from mtvideo.model.data import read_dataset, read_meta, write_dataset
+src, dst = sys.argv[1:]
+train, val = read_dataset(src, "train"), read_dataset(src, "val")
+meta = {"generator": f"first 6000 train / 500 val sequences of {src}", "source_meta": read_meta(src)}
+write_dataset(dst, {"train": train[np.arange(6000)], "val": val[np.arange(500)]}, meta=meta)
+PY
+    lk=(--data "$runs/synth6k" --init "$runs/LT.pt" --epochs 1 --batch-size 128 --lr 2e-4
+        --lambda-dir "$LAMBDA_DIR" --keypoint-rule openpifpaf --occlude-fraction 0.15
+        --extra-data "$KITTI" --extra-repeat 10 --seed 1 --threads 1 --overwrite)
+    "${mt[@]}" localizer "${lk[@]}" --out "$runs/LK.pt" > "$runs/LK.log" 2>&1 &
+    for i in 1 2 3 4 5; do
+        "${mt[@]}" localizer "${lk[@]}" --hold-out-fold "$i/5" --out "$runs/LK.f$i.pt" \
+            > "$runs/LK.f$i.log" 2>&1 &
+        (( i % 2 )) || wait
+    done
+    wait
+fi
 "$bin/python" "$root/scripts/ship_model.py" "$runs/LT.pt"
 "$bin/python" "$root/benchmarks/results.py" --data "$data" --runs "$runs" --eth-steps "${ETH_STEPS:-1500}"
