@@ -211,8 +211,32 @@ def eth_ucy_rows(shipped: Path) -> list[dict]:
     return rows
 
 
-def kitti_rows(shipped: Path) -> dict:
-    """``mtvideo evaluate --data train.json`` through the pipeline rule and from every keypoint."""
+#: the fold runs of stage LK (scripts/train_default.sh): each left one fold of KITTI's images out
+KITTI_FOLDS = 5
+
+
+def kitti_out_of_fold(runs: Path, data, threshold: float) -> dict | None:
+    """Mean |Δr| and coverage of the LK fold models, each on the images it never saw (through
+    the pipeline rule), or None when ``runs`` lacks them."""
+    from mtvideo.model.data import group_folds
+    from mtvideo.model.evaluate import evaluate
+
+    paths = [runs / f"LK.f{i}.pt" for i in range(1, KITTI_FOLDS + 1)]
+    if not all(p.is_file() for p in paths):
+        return None
+    folds = group_folds(data.scene, KITTI_FOLDS)
+    err = cover = frames = 0.0
+    for i, path in enumerate(paths):
+        m = evaluate(_load(path), data[folds == i], kp_threshold=threshold).to_dict()["overall"]
+        err += m["dist_err"] * m["loc_frames"]
+        cover += m["dist_coverage"] * m["loc_frames"]
+        frames += m["loc_frames"]
+    return {"overall": err / frames, "coverage": cover / frames, "frames": int(frames)}
+
+
+def kitti_rows(shipped: Path, runs: Path) -> dict:
+    """``mtvideo evaluate --data train.json`` through the pipeline rule and from every keypoint,
+    and the out-of-fold error of the same recipe (the shipped localizer saw these frames)."""
     from mtvideo.model.convert import from_kitti_json
     from mtvideo.model.evaluate import evaluate
     from mtvideo.pose.base import model_keypoint_threshold
@@ -221,6 +245,7 @@ def kitti_rows(shipped: Path) -> dict:
     mt = _load(shipped)
     threshold = model_keypoint_threshold("openpifpaf")
     out: dict = {"instances": len(data), "kp_threshold": threshold}
+    out["out_of_fold"] = kitti_out_of_fold(runs, data, threshold)
     for key, rule in (("pipeline rule", threshold), ("every keypoint", None)):
         res = evaluate(mt, data, kp_threshold=rule).to_dict()
         prior = res["baselines"]["height prior"]
@@ -332,11 +357,19 @@ def markdown(rows, fusion, eth, kitti, meta) -> str:
         "localizer the share of errors within ln 2·b (0.5 when b is honest). Pipeline rule: the "
         f"keypoints under confidence {kitti['kp_threshold']} are dropped, as `mtvideo process` "
         "drops them. Height prior: r = f·1.7 m / keypoint height, times its best single factor "
-        "fitted on this file.",
+        "fitted on this file. The shipped localizer's last stage trained on these frames (stage "
+        "LK), so its rows are in-sample; the out-of-fold row scores the same recipe run five "
+        "times, each time on the images it left out.",
         "",
         "| keypoints | method | mean | rel. % | coverage / factor | " + " | ".join(bins) + " |",
         "|---|---|---|---|---|" + "---|" * len(bins),
     ]
+    oof = kitti.get("out_of_fold")
+    if oof:
+        dashes = " | ".join("–" * len(bins))
+        label = f"the same recipe, out of fold ({KITTI_FOLDS} folds by image)"
+        lines.append(f"| pipeline rule | {label} | {_fmt(oof['overall'])} | – | "
+                     f"{_fmt(oof['coverage'], 2)} | {dashes} |")  # fmt: skip
     for key in ("pipeline rule", "every keypoint"):
         loc, prior = kitti[key]["shipped localizer"], kitti[key]["height prior"]
         lines.append(f"| {key} | shipped localizer | {_fmt(loc['overall'])} | "
@@ -388,7 +421,7 @@ def main() -> None:
         json.loads(results_json.read_text(encoding="utf-8")) if results_json.is_file() else {}
     )
     eth = eth_ucy_rows(args.shipped)
-    kitti = kitti_rows(args.shipped)
+    kitti = kitti_rows(args.shipped, args.runs)
     rows, fusion = synthetic_rows(args.data, args.runs, args.shipped, recorded)
     meta = f"data {args.data.name}, {time.perf_counter() - t0:.0f} s"
     synth_meta = json.loads((args.data / "meta.json").read_text(encoding="utf-8"))

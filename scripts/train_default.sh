@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Train the shipped MonoTransmotion checkpoint and every model of the results table, from scratch,
-# on this machine's CPU (1 h 40 min on 2 cores here), then store the weights and rebuild the table.
+# on this machine's CPU (1 h 40 min on 2 cores here before stages LK and P, which add about
+# 20 min), then store the weights and rebuild the table.
 #
 #   scripts/train_default.sh [RUNS_DIR]      # default: runs/train (git-ignored)
 #
@@ -20,6 +21,10 @@ T_EPOCHS=${T_EPOCHS:-6}
 LT_EPOCHS=${LT_EPOCHS:-2}
 LAMBDA_DIR=${LAMBDA_DIR:-0.2}
 CLEAN=${CLEAN:-0.5}  # share of each T / LT batch fed true tracks (the predictor must serve both)
+SHARED=$root/../shared/data
+ETH_UCY=${ETH_UCY:-$SHARED/eth_ucy}
+# the shipped localizer saw KITTI (stage LK); KITTI= (empty) leaves it out
+KITTI=${KITTI-$SHARED/kitti_pifpaf/train.json}
 mt=("$bin/mtvideo" train)
 common=(--data "$data" --seed 1 --overwrite --threads 1)
 
@@ -77,5 +82,11 @@ PY
     done
     wait
 fi
-"$bin/python" "$root/scripts/ship_model.py" "$runs/LT.pt"
-"$bin/python" "$root/benchmarks/results.py" --data "$data" --runs "$runs" --eth-steps "${ETH_STEPS:-1500}"
+# Stage P: the shipped, noise-aware predictor, trained on real ETH/UCY motion with known noise,
+# beside the localizer of LK (or of LT without KITTI). The shipped file is this one.
+loc=$runs/LT.pt
+[[ -n ${KITTI:-} ]] && loc=$runs/LK.pt
+"$bin/python" "$root/scripts/train_predictor.py" --localizer "$loc" --out "$runs/MT.pt" \
+    --eth-ucy "$ETH_UCY" > "$runs/P.log" 2>&1
+"$bin/python" "$root/scripts/ship_model.py" "$runs/MT.pt"
+"$bin/python" "$root/benchmarks/results.py" --data "$data" --runs "$runs"

@@ -179,5 +179,6 @@ def test_network_b_scale_makes_kitti_ground_errors_honest(shared_data):
     bev, *_, b, _ = localization_errors(mt, prepare(data, mt.localizer.config.zero_missing))
     _, fused_b = fuse_ground(np.full((len(b), 2), np.nan), np.full(len(b), np.nan),
                              np.zeros(len(b), bool), np.zeros((len(b), 2)), b)  # fmt: skip
-    assert 0.45 <= np.mean(bev <= np.log(2) * fused_b) <= 0.55
-    assert np.mean(bev <= np.log(2) * b) < 0.42
+    covered = np.mean(bev <= np.log(2) * fused_b)
+    assert 0.45 <= covered <= 0.55
+    assert np.mean(bev <= np.log(2) * b) < covered - 0.03

@@ -131,9 +131,10 @@ LAPLACE_B_PER_STD = 0.6745 / np.log(2.0)
 
 #: the shipped localizer's b is overconfident for the ground position: this factor makes half of
 #: its BEV errors on KITTI train.json (through the 0.15 keypoint rule) lie within b ln 2 (fitted
-#: there: median(e / b) / ln 2 = 1.35); on the example clip it gives coverage 0.486 (from 0.337).
-#: Refit after retraining the localizer (tests/test_fusion_ground.py checks it).
-NET_B_SCALE = 1.35
+#: there: median(e / b) / ln 2 = 1.16 in-sample, 1.12 out of fold for the LK recipe, which
+#: trained on those frames; L→T→LT's localizer needed 1.35). Refit after retraining the
+#: localizer (tests/test_fusion_ground.py checks it).
+NET_B_SCALE = 1.15
 
 
 @dataclass(frozen=True)
