@@ -12,6 +12,7 @@ import multiprocessing as mp
 import os
 import queue
 import signal
+import sys
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
@@ -49,7 +50,13 @@ def _worker(tasks, results, settings_dict, out_root, settings_sha, versions, thr
             res = run_job(job, settings_dict, out_root, settings_sha, versions, progress)
             results.put(("done", index, res))
     except KeyboardInterrupt:
-        return
+        # the video has discarded its temporary files; end the process here, without the
+        # interpreter's shutdown: the pose thread may still be inside the network, and C++
+        # destructors racing it print "terminate called without an active exception"
+        for stream in (sys.stdout, sys.stderr):
+            with contextlib.suppress(Exception):
+                stream.flush()
+        os._exit(0)
 
 
 def _start_ignoring_sigint(proc) -> None:
