@@ -93,11 +93,6 @@ class MonoTransmotion(nn.Module):
         return kind_of("predictor", self.predictor)
 
     @property
-    def predictor_takes_noise(self) -> bool:
-        """Whether the predictor reads each observed step's position noise (see :meth:`predict`)."""
-        return bool(getattr(self.predictor, "takes_noise", False))
-
-    @property
     def obs_len(self) -> int:
         return self.predictor.config.obs_len
 

@@ -163,7 +163,7 @@ def _canonical_rotation(obs_rel: torch.Tensor) -> torch.Tensor:
     d = obs_rel[:, -1] - obs_rel[:, 0]
     n = torch.linalg.vector_norm(d, dim=-1, keepdim=True)
     moved = n > 1e-6
-    u = torch.where(moved, d / n.clamp_min(1e-6), torch.tensor([1.0, 0.0], dtype=d.dtype))
+    u = torch.where(moved, d / n.clamp_min(1e-6), d.new_tensor([1.0, 0.0]))
     cos, sin = u[:, 0], u[:, 1]
     # row vectors: p @ R = (p·u, p·u⊥), i.e. R = [[cos, -sin], [sin, cos]]
     return torch.stack([torch.stack([cos, -sin], -1), torch.stack([sin, cos], -1)], 1)
