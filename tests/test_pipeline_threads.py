@@ -197,3 +197,49 @@ def test_pose_runs_ahead_of_the_tracker_in_its_own_thread(
     assert all(overlapped) and len(overlapped) == n_frames - 1
     assert track_threads == {threading.main_thread()}
     assert threading.main_thread() not in pose_threads and len(pose_threads) == 1
+
+
+def test_threads_hand_the_gil_over_quickly_during_a_run_only(
+    no_thread_left, monkeypatch, tmp_path, short_poses, example_camera, example_clip
+):
+    """While ``process_video``'s threads run, the interpreter's switch interval is the short one
+    (the pose network waits less for the GIL between its operators); afterwards the caller's own
+    setting is back, also when the run fails."""
+    import sys
+
+    from mtvideo.pipeline import ProcessSettings, process_video
+    from mtvideo.pipeline.background import SWITCH_INTERVAL_S
+    from mtvideo.pipeline.settings import CameraSettings, OutputSettings, PoseSettings
+    from mtvideo.tracking.registry import DeepOCSortTracker
+
+    seen: list[float] = []
+    track = DeepOCSortTracker.update
+
+    def update(self, poses, image):
+        seen.append(sys.getswitchinterval())
+        return track(self, poses, image)
+
+    monkeypatch.setattr(DeepOCSortTracker, "update", update)
+    settings = ProcessSettings(
+        output=OutputSettings(dir=tmp_path / "out", video=False, formats=("csv",)),
+        pose=PoseSettings(poses_file=short_poses),
+        camera=CameraSettings(file=example_camera),
+        end_s=1.0,
+    )
+    before = sys.getswitchinterval()
+    mine = before * 2
+    sys.setswitchinterval(mine)
+    try:
+        process_video(example_clip, settings)
+        assert seen and all(s == pytest.approx(SWITCH_INTERVAL_S) for s in seen)
+        assert sys.getswitchinterval() == pytest.approx(mine)
+
+        def broken(self, poses, image):
+            raise RuntimeError("tracker broke")
+
+        monkeypatch.setattr(DeepOCSortTracker, "update", broken)
+        with pytest.raises(RuntimeError, match="tracker broke"):
+            process_video(example_clip, settings)
+        assert sys.getswitchinterval() == pytest.approx(mine)
+    finally:
+        sys.setswitchinterval(before)

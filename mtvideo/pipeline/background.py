@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import queue
+import sys
 import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
@@ -148,3 +149,33 @@ class WarmUp:
 
     def wait(self, timeout: float | None = None) -> None:
         self._thread.join(timeout)
+
+    def __enter__(self) -> WarmUp:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.wait(timeout=10)
+
+
+#: how long a thread running Python keeps the GIL before one waiting for it gets a turn, while
+#: the pipeline's threads run (CPython's default is 5 ms)
+SWITCH_INTERVAL_S = 0.0005
+
+
+@contextlib.contextmanager
+def quick_gil_handover(interval_s: float = SWITCH_INTERVAL_S) -> Iterator[None]:
+    """Shorten the interpreter's switch interval while the pipeline's threads run, then restore it.
+
+    The pose network gives up the GIL for every operator and needs it back between them (a
+    YOLO11n-pose forward is a few hundred such calls). While another thread runs Python (the
+    tracker, an import warming up in the background), each hand-back waits up to the switch
+    interval, which at CPython's 5 ms default slows the network by a few per cent whenever the
+    main thread is busy (``benchmarks/process.py``); at 0.5 ms the wait is ten times shorter, and
+    the extra switches cost the Python threads far less than the network gains.
+    """
+    previous = sys.getswitchinterval()
+    sys.setswitchinterval(interval_s)
+    try:
+        yield
+    finally:
+        sys.setswitchinterval(previous)

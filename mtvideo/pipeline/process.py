@@ -20,7 +20,7 @@ from typing import Any
 from mtvideo import __version__
 from mtvideo.camera import Camera
 from mtvideo.errors import InputError
-from mtvideo.pipeline.background import ReadAhead
+from mtvideo.pipeline.background import ReadAhead, WarmUp, quick_gil_handover
 from mtvideo.pipeline.containers import Trajectories
 from mtvideo.pipeline.history import TrackHistory
 from mtvideo.pipeline.localize import GroundHistory, TrajectoryStage
@@ -29,6 +29,7 @@ from mtvideo.pipeline.pose_sources import EstimatorSource, PosesFileSource, Pose
 from mtvideo.pipeline.settings import ProcessSettings
 from mtvideo.pipeline.sinks import RunContext
 from mtvideo.pipeline.stages import FrameStages
+from mtvideo.tracking.association import import_solver
 from mtvideo.tracking.offline import OfflineCompletion
 from mtvideo.tracking.registry import create_tracker
 from mtvideo.tracking.types import Poses
@@ -237,11 +238,15 @@ def process_video(
         video, settings, camera, reader.size, reader.fps, stages.trajectories.pred_steps, meta
     )
     # decode and pose run in threads of their own, ahead of the tracker and the model; they start
-    # before the outputs open, so the network's first frames overlap the sinks' imports
+    # before the outputs open, so the network's first frames overlap the sinks' imports and the
+    # tracker's assignment solver's (imported on its first crowded frame, it would stall the
+    # main thread mid-run)
     with (
+        quick_gil_handover(),
         ReadAhead(reader) as decode,
         ReadAhead(detected(decode, stages, clock), POSE_AHEAD, "pose") as people,
         outputs.open(ctx),
+        WarmUp(import_solver, "scipy"),
     ):
         for decoded, (frame, poses) in enumerate(people, start=1):
             write(run, outputs, stages.push(frame, poses))

@@ -24,6 +24,12 @@ class Assignment:
     unmatched_tracks: np.ndarray  # (M - K,)
 
 
+def import_solver() -> None:
+    """Import the assignment solver :func:`linear_assignment` uses (a quarter of a second:
+    :func:`~mtvideo.pipeline.process.process_video` does it in the background at the start)."""
+    from scipy.optimize import linear_sum_assignment  # noqa: F401
+
+
 def linear_assignment(score: np.ndarray) -> np.ndarray:
     """Pairs maximising the total ``score`` (N, M) (SciPy's Hungarian solver on ``-score``)."""
     if score.size == 0:
