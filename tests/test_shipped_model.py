@@ -144,8 +144,7 @@ def test_published_tables_match_results_json():
 @pytest.mark.parametrize("scene", ["biwi_eth", "biwi_hotel"])
 def test_shipped_predictor_does_not_lose_to_the_simple_ones_on_unseen_scenes(shared_data, scene):
     """On the scenes the predictor never saw: from true positions at least as good as constant
-    velocity; with 0.3 m of noise at least as good as the Kalman filter, except eth's FDE, which
-    is within 1 % of it (1.814 against 1.807 m: the one bar of issue 15 still missed here)."""
+    velocity; with 0.3 m of noise at least as good as the Kalman filter."""
     from mtvideo.evaluation.predictor import evaluate_predictors, trajectory_windows
 
     mt = load_model(None)
@@ -154,5 +153,4 @@ def test_shipped_predictor_does_not_lose_to_the_simple_ones_on_unseen_scenes(sha
     noisy = evaluate_predictors(windows, ("mt", "kalman"), 0.3, 0, mt)["predictors"]
     for key in ("ade_m", "fde_m"):
         assert exact["mt"][key] <= exact["cv"][key] + 1e-6, (key, exact)
-        slack = 1.01 if (scene, key) == ("biwi_eth", "fde_m") else 1.0
-        assert noisy["mt"][key] <= slack * noisy["kalman"][key], (key, noisy)
+        assert noisy["mt"][key] <= noisy["kalman"][key], (key, noisy)

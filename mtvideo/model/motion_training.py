@@ -79,7 +79,7 @@ class NoiseModel:
 
 @dataclass(frozen=True)
 class MotionSettings:
-    steps: int = 1000
+    steps: int = 3000
     batch_size: int = 64
     lr: float = 5e-4
     speed_min: float = 0.75
