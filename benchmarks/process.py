@@ -243,7 +243,8 @@ def stages_part(args: argparse.Namespace, console) -> None:
             estimator(image)
         pose_only = min(pose_only, (time.perf_counter() - t0) / len(frames))
         with tempfile.TemporaryDirectory() as tmp:
-            this = process_video(args.video, replace(settings, output_dir=Path(tmp)), models)
+            output = replace(settings.output, dir=Path(tmp))
+            this = process_video(args.video, replace(settings, output=output), models)
         if run is None or this.seconds < run.seconds:
             run = this
     per_frame = run.summary["time_per_frame_s"]
@@ -254,7 +255,7 @@ def stages_part(args: argparse.Namespace, console) -> None:
     table.add_column("stage")
     table.add_column("ms / frame", justify="right")
     table.add_column("thread")
-    threads = {"decode": "reader", "render": "writer", "write": "writer + main"}
+    threads = {"decode": "reader", "pose": "pose", "render": "writer", "write": "writer + main"}
     for stage in ("decode", "pose", "track", "model", "render", "write"):
         if stage in per_frame:
             table.add_row(stage, f"{1000 * per_frame[stage]:.1f}", threads.get(stage, "main"))
