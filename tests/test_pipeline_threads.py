@@ -243,3 +243,65 @@ def test_threads_hand_the_gil_over_quickly_during_a_run_only(
         assert sys.getswitchinterval() == pytest.approx(mine)
     finally:
         sys.setswitchinterval(before)
+
+
+def test_read_ahead_wait_ready_waits_for_the_first_item_without_taking_it(no_thread_left):
+    """``wait_ready`` returns once the first item is queued (or the source ended or failed), and
+    the consumer still gets every item."""
+    gate = threading.Event()
+
+    def gated() -> Iterator[int]:
+        gate.wait(5)
+        yield from range(3)
+
+    with ReadAhead(gated(), depth=2) as items:
+        assert not items.wait_ready(timeout=0.2)
+        gate.set()
+        assert items.wait_ready(timeout=5)
+        assert list(items) == [0, 1, 2]
+    with ReadAhead(iter(()), depth=2) as empty:
+        assert empty.wait_ready(timeout=5)
+        assert list(empty) == []
+    with ReadAhead(failing_source(0, OSError("unreadable")), depth=2) as broken:
+        assert broken.wait_ready(timeout=5)
+        with pytest.raises(OSError, match="unreadable"):
+            list(broken)
+
+
+def test_outputs_open_after_the_first_frame_has_its_poses(
+    no_thread_left, monkeypatch, tmp_path, short_poses, example_camera, example_clip
+):
+    """The outputs (whose imports hold the GIL) open only once the pose stage has finished the
+    first frame, whose set-up holds it too; every frame still reaches every output."""
+    from mtvideo.pipeline import ProcessSettings, process_video
+    from mtvideo.pipeline.outputs import OutputSet
+    from mtvideo.pipeline.pose_sources import PosesFileSource
+    from mtvideo.pipeline.settings import CameraSettings, OutputSettings, PoseSettings
+
+    posed: list[int] = []
+    at_open: list[list[int]] = []
+    find, open_outputs = PosesFileSource.__call__, OutputSet.open
+
+    def pose(self, frame):
+        if frame.index == 0:  # a slow first call, like a network's set-up
+            time.sleep(0.5)
+        people = find(self, frame)
+        posed.append(frame.index)
+        return people
+
+    def opened(self, ctx):
+        at_open.append(list(posed))
+        return open_outputs(self, ctx)
+
+    monkeypatch.setattr(PosesFileSource, "__call__", pose)
+    monkeypatch.setattr(OutputSet, "open", opened)
+    settings = ProcessSettings(
+        output=OutputSettings(dir=tmp_path / "out", video=False, formats=("csv",)),
+        pose=PoseSettings(poses_file=short_poses),
+        camera=CameraSettings(file=example_camera),
+        end_s=1.0,
+        analysis_fps=0,
+    )
+    result = process_video(example_clip, settings)
+    assert len(at_open) == 1 and at_open[0][:1] == [0]
+    assert result.frames == len(posed) > 3

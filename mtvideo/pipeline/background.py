@@ -32,6 +32,7 @@ class ReadAhead:
     def __init__(self, source: Iterable[Any], depth: int = 8, name: str = "decode") -> None:
         self._queue: queue.Queue = queue.Queue(maxsize=depth)
         self._stop = threading.Event()
+        self._ready = threading.Event()
         self.busy_s = 0.0
         self._thread = threading.Thread(
             target=self._run, args=(source,), daemon=True, name=f"mtvideo-{name}"
@@ -42,10 +43,16 @@ class ReadAhead:
         while not self._stop.is_set():
             try:
                 self._queue.put(item, timeout=0.1)
+                self._ready.set()
                 return True
             except queue.Full:
                 continue
         return False
+
+    def wait_ready(self, timeout: float | None = None) -> bool:
+        """Block until the first item (or the end, or an error) is waiting for the consumer,
+        without taking it; False if ``timeout`` ran out first."""
+        return self._ready.wait(timeout)
 
     def _run(self, source: Iterable[Any]) -> None:
         try:

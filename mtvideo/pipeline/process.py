@@ -20,7 +20,7 @@ from typing import Any
 from mtvideo import __version__
 from mtvideo.camera import Camera
 from mtvideo.errors import InputError
-from mtvideo.pipeline.background import ReadAhead, WarmUp, quick_gil_handover
+from mtvideo.pipeline.background import ReadAhead, quick_gil_handover
 from mtvideo.pipeline.containers import Trajectories
 from mtvideo.pipeline.history import TrackHistory
 from mtvideo.pipeline.localize import GroundHistory, TrajectoryStage
@@ -29,7 +29,6 @@ from mtvideo.pipeline.pose_sources import EstimatorSource, PosesFileSource, Pose
 from mtvideo.pipeline.settings import ProcessSettings
 from mtvideo.pipeline.sinks import RunContext
 from mtvideo.pipeline.stages import FrameStages
-from mtvideo.tracking.association import import_solver
 from mtvideo.tracking.offline import OfflineCompletion
 from mtvideo.tracking.registry import create_tracker
 from mtvideo.tracking.types import Poses
@@ -237,28 +236,29 @@ def process_video(
     ctx = RunContext(
         video, settings, camera, reader.size, reader.fps, stages.trajectories.pred_steps, meta
     )
-    # decode and pose run in threads of their own, ahead of the tracker and the model; they start
-    # before the outputs open, so the network's first frames overlap the sinks' imports and the
-    # tracker's assignment solver's (imported on its first crowded frame, it would stall the
-    # main thread mid-run)
+    # decode and pose run in threads of their own, ahead of the tracker and the model
     with (
         quick_gil_handover(),
         ReadAhead(reader) as decode,
         ReadAhead(detected(decode, stages, clock), POSE_AHEAD, "pose") as people,
-        outputs.open(ctx),
-        WarmUp(import_solver, "scipy"),
     ):
-        for decoded, (frame, poses) in enumerate(people, start=1):
-            write(run, outputs, stages.push(frame, poses))
-            if progress is not None:
-                progress(decoded, total)
-        write(run, outputs, stages.flush())
-        if run.counts.frames == 0:
-            raise InputError("no frame could be decoded in the selected time window", video)
-        stages.times["decode"] = decode.busy_s
-        if hasattr(source, "warn_coverage"):
-            source.warn_coverage()
-        outputs.commit(lambda: summarise(run, outputs))
+        # The pose backend's set-up and first frame hold the GIL most of the time (Ultralytics
+        # builds, fuses and imports on its first call), so the outputs' imports (pandas, pyarrow,
+        # matplotlib) start once its first frame is done: they then overlap the network's next
+        # frames, which run mostly outside the GIL.
+        people.wait_ready()
+        with outputs.open(ctx):
+            for decoded, (frame, poses) in enumerate(people, start=1):
+                write(run, outputs, stages.push(frame, poses))
+                if progress is not None:
+                    progress(decoded, total)
+            write(run, outputs, stages.flush())
+            if run.counts.frames == 0:
+                raise InputError("no frame could be decoded in the selected time window", video)
+            stages.times["decode"] = decode.busy_s
+            if hasattr(source, "warn_coverage"):
+                source.warn_coverage()
+            outputs.commit(lambda: summarise(run, outputs))
     s, c = outputs.summary, run.counts
     return ProcessResult(video, outputs.paths, c.frames, len(c.spans), c.rows, s["wall_time_s"], s)
 

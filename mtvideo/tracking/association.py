@@ -6,10 +6,12 @@ All matrices are laid out (detections, tracks). Matches are (K, 2) int arrays of
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
 
 import numpy as np
 
+from mtvideo.tracking.assignment import linear_sum_assignment
 from mtvideo.tracking.boxes import directions
 
 _NO_MATCH = np.zeros((0, 2), dtype=np.int64)
@@ -24,21 +26,17 @@ class Assignment:
     unmatched_tracks: np.ndarray  # (M - K,)
 
 
-def import_solver() -> None:
-    """Import the assignment solver :func:`linear_assignment` uses (a quarter of a second:
-    :func:`~mtvideo.pipeline.process.process_video` does it in the background at the start)."""
-    from scipy.optimize import linear_sum_assignment  # noqa: F401
-
-
 def linear_assignment(score: np.ndarray) -> np.ndarray:
-    """Pairs maximising the total ``score`` (N, M) (SciPy's Hungarian solver on ``-score``)."""
+    """Pairs maximising the total ``score`` (N, M): the Hungarian solver on ``-score``.
+
+    :mod:`mtvideo.tracking.assignment` returns the same pairs as SciPy's solver without importing
+    ``scipy.optimize`` (up to a second of CPU); when something else has loaded SciPy already
+    (self-calibration does), its C solver is the faster of the two on large problems."""
     if score.size == 0:
         return _NO_MATCH
-    # imported here: SciPy's optimize package takes a quarter of a second to import, and
-    # process_video runs the first association while the pose network works on the next frame
-    from scipy.optimize import linear_sum_assignment
-
-    rows, cols = linear_sum_assignment(-score)
+    loaded = sys.modules.get("scipy.optimize")
+    solve = linear_sum_assignment if loaded is None else loaded.linear_sum_assignment
+    rows, cols = solve(-score)
     return np.stack([rows, cols], axis=1).astype(np.int64)
 
 
