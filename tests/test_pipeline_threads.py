@@ -26,6 +26,19 @@ def no_thread_left():
     assert not left, [t.name for t in left]
 
 
+def csv_only(tmp_path, poses, camera, **options):
+    """A run on precomputed poses with a camera file that writes only the CSV (and the summary)."""
+    from mtvideo.pipeline import ProcessSettings
+    from mtvideo.pipeline.settings import CameraSettings, OutputSettings, PoseSettings
+
+    return ProcessSettings(
+        output=OutputSettings(dir=tmp_path / "out", video=False, formats=("csv",)),
+        pose=PoseSettings(poses_file=poses),
+        camera=CameraSettings(file=camera),
+        **options,
+    )
+
+
 def failing_source(n_good: int, error: BaseException) -> Iterator[int]:
     yield from range(n_good)
     raise error
@@ -155,9 +168,8 @@ def test_pose_runs_ahead_of_the_tracker_in_its_own_thread(
     """``process_video`` runs the pose stage in a thread of its own: while the tracker works on
     frame k (in the calling thread), the poses of frame k + 1 are being found; the frames still
     reach the tracker in order. Serially, the tracker of frame k would wait for that in vain."""
-    from mtvideo.pipeline import ProcessSettings, process_video
+    from mtvideo.pipeline import process_video
     from mtvideo.pipeline.pose_sources import PosesFileSource
-    from mtvideo.pipeline.settings import CameraSettings, OutputSettings, PoseSettings
     from mtvideo.tracking.registry import DeepOCSortTracker
 
     started: dict[int, threading.Event] = {}
@@ -181,13 +193,7 @@ def test_pose_runs_ahead_of_the_tracker_in_its_own_thread(
 
     monkeypatch.setattr(PosesFileSource, "__call__", pose)
     monkeypatch.setattr(DeepOCSortTracker, "update", update)
-    settings = ProcessSettings(
-        output=OutputSettings(dir=tmp_path / "out", video=False, formats=("csv",)),
-        pose=PoseSettings(poses_file=short_poses),
-        camera=CameraSettings(file=example_camera),
-        end_s=1.5,
-        analysis_fps=0,
-    )
+    settings = csv_only(tmp_path, short_poses, example_camera, end_s=1.5, analysis_fps=0)
     from mtvideo.video import VideoReader
 
     n_frames = VideoReader(example_clip, end_s=1.5).expected_frames()
@@ -207,9 +213,8 @@ def test_threads_hand_the_gil_over_quickly_during_a_run_only(
     setting is back, also when the run fails."""
     import sys
 
-    from mtvideo.pipeline import ProcessSettings, process_video
+    from mtvideo.pipeline import process_video
     from mtvideo.pipeline.background import SWITCH_INTERVAL_S
-    from mtvideo.pipeline.settings import CameraSettings, OutputSettings, PoseSettings
     from mtvideo.tracking.registry import DeepOCSortTracker
 
     seen: list[float] = []
@@ -220,12 +225,7 @@ def test_threads_hand_the_gil_over_quickly_during_a_run_only(
         return track(self, poses, image)
 
     monkeypatch.setattr(DeepOCSortTracker, "update", update)
-    settings = ProcessSettings(
-        output=OutputSettings(dir=tmp_path / "out", video=False, formats=("csv",)),
-        pose=PoseSettings(poses_file=short_poses),
-        camera=CameraSettings(file=example_camera),
-        end_s=1.0,
-    )
+    settings = csv_only(tmp_path, short_poses, example_camera, end_s=1.0)
     before = sys.getswitchinterval()
     mine = before * 2
     sys.setswitchinterval(mine)
@@ -273,10 +273,9 @@ def test_outputs_open_after_the_first_frame_has_its_poses(
 ):
     """The outputs (whose imports hold the GIL) open only once the pose stage has finished the
     first frame, whose set-up holds it too; every frame still reaches every output."""
-    from mtvideo.pipeline import ProcessSettings, process_video
+    from mtvideo.pipeline import process_video
     from mtvideo.pipeline.outputs import OutputSet
     from mtvideo.pipeline.pose_sources import PosesFileSource
-    from mtvideo.pipeline.settings import CameraSettings, OutputSettings, PoseSettings
 
     posed: list[int] = []
     at_open: list[list[int]] = []
@@ -295,13 +294,7 @@ def test_outputs_open_after_the_first_frame_has_its_poses(
 
     monkeypatch.setattr(PosesFileSource, "__call__", pose)
     monkeypatch.setattr(OutputSet, "open", opened)
-    settings = ProcessSettings(
-        output=OutputSettings(dir=tmp_path / "out", video=False, formats=("csv",)),
-        pose=PoseSettings(poses_file=short_poses),
-        camera=CameraSettings(file=example_camera),
-        end_s=1.0,
-        analysis_fps=0,
-    )
+    settings = csv_only(tmp_path, short_poses, example_camera, end_s=1.0, analysis_fps=0)
     result = process_video(example_clip, settings)
     assert len(at_open) == 1 and at_open[0][:1] == [0]
     assert result.frames == len(posed) > 3
