@@ -157,12 +157,6 @@ class WarmUp:
     def wait(self, timeout: float | None = None) -> None:
         self._thread.join(timeout)
 
-    def __enter__(self) -> WarmUp:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.wait(timeout=10)
-
 
 #: how long a thread running Python keeps the GIL before one waiting for it gets a turn, while
 #: the pipeline's threads run (CPython's default is 5 ms)
