@@ -14,6 +14,8 @@ import contextlib
 import logging
 import os
 import socket
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -239,6 +241,31 @@ def test_auto_falls_back_to_yolo_with_one_warning(hub_cache, no_network, caplog)
     info = selection.describe()
     assert info["backend"] == "yolo" and info["requested"] == "auto"
     assert "not cached" in info["fallback_reason"]
+
+
+def test_pinned_urls_are_openpifpafs():
+    from mtvideo.pose.weights import PINNED_CHECKPOINT_URLS
+
+    urls = openpifpaf_checkpoint_urls()
+    assert {name: urls[name] for name in PINNED_CHECKPOINT_URLS} == PINNED_CHECKPOINT_URLS
+
+
+def test_auto_falls_back_without_importing_openpifpaf(tmp_path):
+    """On a machine without the default checkpoint (offline), ``--pose auto`` chooses YOLO
+    without OpenPifpaf's import, 2-4 s of CPU that its own pose tracking never pays."""
+    code = (
+        "import socket, sys\n"
+        "def refuse(*a, **k): raise socket.gaierror(socket.EAI_NONAME, 'offline')\n"
+        "socket.getaddrinfo = refuse\n"
+        "from mtvideo.pose.select import select_estimator\n"
+        "s = select_estimator('auto', device='cpu', imgsz=640)\n"
+        "print(s.name, 'openpifpaf' in sys.modules)"
+    )
+    env = {**os.environ, "TORCH_HOME": str(tmp_path / "torch")}
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env
+    )
+    assert out.stdout.split()[-2:] == ["yolo", "False"], out.stdout + out.stderr
 
 
 def test_missing_checkpoint_path(tmp_path):

@@ -62,25 +62,32 @@ class PoseSelection:
 
 
 def openpifpaf_unavailable(checkpoint: str | Path | None) -> str | None:
-    """Why OpenPifpaf cannot run here (``None`` if it can); downloads a missing checkpoint."""
+    """Why OpenPifpaf cannot run here (``None`` if it can); downloads a missing checkpoint.
+
+    The cheap checks come first (is it installed, is the checkpoint cached or downloadable) so
+    that a machine without the checkpoint falls back to YOLO without paying OpenPifpaf's import.
+    """
+    import importlib.util
+
+    if importlib.util.find_spec("openpifpaf") is None:
+        return "openpifpaf is not installed"
+    from mtvideo.pose.weights import fetch_openpifpaf_checkpoint, resolve_openpifpaf_checkpoint
+
     try:
+        source = resolve_openpifpaf_checkpoint(checkpoint)  # InputError for a bad name or path
+        if not source.available:
+            try:
+                fetch_openpifpaf_checkpoint(source)
+            except ResourceError:
+                return (
+                    f"OpenPifpaf checkpoint {source.name!r} is not cached and cannot be "
+                    f"downloaded (to use it, save {source.url} as {source.path})"
+                )
         from mtvideo.compat import import_openpifpaf
 
         import_openpifpaf()
     except (ImportError, OSError, AttributeError, RuntimeError) as exc:
         return f"openpifpaf does not import ({type(exc).__name__}: {exc})"
-    from mtvideo.pose.weights import fetch_openpifpaf_checkpoint, resolve_openpifpaf_checkpoint
-
-    source = resolve_openpifpaf_checkpoint(checkpoint)  # InputError for a bad name or path
-    if source.available:
-        return None
-    try:
-        fetch_openpifpaf_checkpoint(source)
-    except ResourceError:
-        return (
-            f"OpenPifpaf checkpoint {source.name!r} is not cached and cannot be downloaded "
-            f"(to use it, save {source.url} as {source.path})"
-        )
     return None
 
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import logging
 import os
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -23,6 +24,14 @@ LOG = logging.getLogger(__name__)
 
 DEFAULT_YOLO_WEIGHTS = "yolo11n-pose.pt"
 DEFAULT_OPENPIFPAF_CHECKPOINT = "shufflenetv2k16"
+#: release URLs known without importing OpenPifpaf (its table is only filled by the import, which
+#: costs 2-4 s of CPU): ``--pose auto`` finds the default checkpoint missing, tries the download
+#: and falls back to YOLO without it. Once OpenPifpaf is imported its own table rules.
+#: tests/test_pose_openpifpaf.py checks them against it.
+PINNED_CHECKPOINT_URLS = {
+    DEFAULT_OPENPIFPAF_CHECKPOINT: "http://github.com/openpifpaf/torchhub/releases/download/v0.13/"
+    "shufflenetv2k16-210820-232500-cocokp-slurm726069-edge513-o10s-7189450a.pkl",
+}
 #: seconds to wait for a checkpoint server before declaring the machine offline
 DOWNLOAD_TIMEOUT_S = 10.0
 
@@ -109,7 +118,8 @@ def resolve_openpifpaf_checkpoint(checkpoint: str | Path | None) -> CheckpointSo
         if not path.is_file():
             raise InputError("OpenPifpaf checkpoint file not found", path)
         return CheckpointSource(name=text, path=path, url=None)
-    urls = openpifpaf_checkpoint_urls()
+    pinned = text in PINNED_CHECKPOINT_URLS and "openpifpaf" not in sys.modules
+    urls = PINNED_CHECKPOINT_URLS if pinned else openpifpaf_checkpoint_urls()
     if text not in urls:
         names = ", ".join(sorted(urls))
         raise InputError(
