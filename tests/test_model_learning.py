@@ -132,13 +132,15 @@ def test_keypoint_rule_zeroes_each_sequence_under_its_own_threshold():
 
 
 def test_training_sees_the_keypoints_the_rule_leaves():
-    """Confidences all below YOLO's 0.5: under its rule the localizer's input is all zeros, so
-    its keypoint embedding gets no gradient and stays put; without the rule it learns."""
+    """Confidences all below YOLO's 0.5, the first seven keypoints' highest: under its rule the
+    localizer sees only those seven (the rule's floor), so the embedding's columns of the other
+    ten get no gradient and stay put; without the rule, or under OpenPifpaf's 0.15, all learn."""
     torch.set_num_threads(1)
     small = LocalizerConfig(d_model=32, n_layers=1, dim_feedforward=64, head_hidden=64)
     data = make_toy_dataset(64, seed=8)
     kps = data.keypoints.copy()
-    kps[..., 2] = np.where(kps[..., 2] > 0, 0.3, 0.0)
+    level = np.where(np.arange(17) < 7, 0.4, 0.3)
+    kps[..., 2] = np.where(np.asarray(data.valid)[..., None], level, 0.0)
     data = replace(data, keypoints=kps)
     moved = {}
     for rule in ("", "yolo", "openpifpaf"):
@@ -147,8 +149,9 @@ def test_training_sees_the_keypoints_the_rule_leaves():
         before = model.localizer.embed.weight.detach().clone()
         settings = TrainSettings(epochs=1, batch_size=16, lr=1e-3, keypoint_rule=rule)
         train(model, "localizer", data, data, settings)
-        moved[rule] = not torch.equal(before, model.localizer.embed.weight)
-    assert moved == {"": True, "yolo": False, "openpifpaf": True}
+        changed = (before != model.localizer.embed.weight).any(0)
+        moved[rule] = (bool(changed[:14].all()), bool(changed[14:].any()))
+    assert moved == {"": (True, True), "yolo": (True, False), "openpifpaf": (True, True)}
     with pytest.raises(InputError, match="localizer"):
         train(model, "predictor", data, data, TrainSettings(epochs=1, keypoint_rule="yolo"))
 
@@ -180,3 +183,29 @@ def test_occlusion_hides_the_lower_body_over_a_run_of_steps():
     with pytest.raises(InputError, match="occlude_fraction"):
         train(build_model(), "localizer", make_toy_dataset(4, 1), make_toy_dataset(4, 2),
               TrainSettings(epochs=1, occlude_fraction=1.5))  # fmt: skip
+
+
+def test_sparsifying_keeps_the_most_confident_keypoints_of_a_share_of_sequences():
+    p = prepare(make_toy_dataset(64, seed=9))
+    idx = torch.arange(64)
+    gen = torch.Generator().manual_seed(0)
+    x = p.sparsified(idx, p.x, 0.5, gen, most=8).reshape(64, -1, 17, 2)
+    before = p.x.reshape(64, -1, 17, 2)
+    was = (before != 0).any(-1)
+    now = (x != 0).any(-1)
+    assert not (now & ~was).any()  # nothing appears
+    torch.testing.assert_close(x[now], before[now])  # what stays is untouched
+    cut = (was & ~now).any(-1).any(-1)
+    assert 16 < int(cut.sum()) < 48  # about half of the sequences
+    conf = p.confidence.reshape(64, -1, 17)
+    for b in torch.nonzero(cut).flatten():
+        counts = {int(now[b, t].sum()) for t in range(now.shape[1]) if was[b, t].sum() > 8}
+        assert len(counts) == 1 and 1 <= counts.pop() <= 8  # one k per sequence, every step
+        for t in range(now.shape[1]):
+            if now[b, t].any() and (was[b, t] & ~now[b, t]).any():
+                assert conf[b, t][now[b, t]].min() >= conf[b, t][was[b, t] & ~now[b, t]].max()
+    untouched = ~cut
+    torch.testing.assert_close(x[untouched], before[untouched])
+    with pytest.raises(InputError, match="sparse_fraction"):
+        train(build_model(), "localizer", make_toy_dataset(4, 1), make_toy_dataset(4, 2),
+              TrainSettings(epochs=1, sparse_fraction=-0.1))  # fmt: skip

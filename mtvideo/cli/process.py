@@ -122,7 +122,10 @@ def process(
     ] = _D.analysis_fps,
     kp_threshold: Annotated[
         float | None,
-        typer.Option(help="Keypoint confidence the model needs (default: the pose backend's)."),
+        typer.Option(
+            help="Keypoint confidence the model needs (default: the pose backend's); a person "
+            "with fewer than 7 keypoints over it keeps its 7 most confident."
+        ),
     ] = _D.pose.keypoint_threshold,
     jobs: Annotated[
         int | None, typer.Option(help="Parallel workers for folders (default: one per core).")

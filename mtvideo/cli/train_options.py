@@ -48,6 +48,12 @@ OPTIONS: dict[str, dict[str, Any]] = {
         "help": "Share of training sequences whose lower body is hidden over a random run of "
         "steps (keypoints below a random line across the skeleton made missing).",
     },
+    "sparse_fraction": {
+        "min": 0.0,
+        "max": 1.0,
+        "help": "Share of training sequences cut to their 1-8 most confident keypoints, as "
+        "the confidence rule leaves a faint person.",
+    },
     "max_grad_norm": {},
     "seed": {},
 }
@@ -61,6 +67,7 @@ STAGE_FIELDS: dict[str, tuple[str, ...]] = {
         "min_displacement",
         "keypoint_rule",
         "occlude_fraction",
+        "sparse_fraction",
         "max_grad_norm",
         "seed",
     ),
@@ -84,6 +91,7 @@ STAGE_FIELDS: dict[str, tuple[str, ...]] = {
         "clean_fraction",
         "keypoint_rule",
         "occlude_fraction",
+        "sparse_fraction",
         "max_grad_norm",
         "seed",
     ),

@@ -16,6 +16,7 @@ from mtvideo.model.geometry import (
     world_to_cam,
 )
 from mtvideo.model.losses import LocTargets
+from mtvideo.pose.rule import MIN_KEPT
 
 
 @dataclass
@@ -46,11 +47,12 @@ class Prepared:
     def ruled(self, idx, thresholds: torch.Tensor) -> torch.Tensor:
         """The input ``x`` of the sequences ``idx`` with every keypoint whose confidence is below
         its sequence's threshold (``thresholds`` (len(idx),)) made missing: the pipeline's
-        keypoint rule (``PoseEstimator.model_keypoint_threshold``), per sequence."""
+        keypoint rule (``PoseEstimator.model_keypoint_threshold``, with its floor of
+        ``MIN_KEPT`` keypoints: :func:`mtvideo.pose.rule.kept_keypoints`), per sequence."""
         if self.confidence is None:
             raise ValueError("this Prepared has no keypoint confidences")
         conf = self.confidence[idx]
-        keep = (conf >= thresholds.to(conf)[:, None, None]).repeat_interleave(2, -1)
+        keep = kept_by_rule(conf, thresholds).repeat_interleave(2, -1)
         gone = 0.0
         if self.missing is not None:
             gone = self.missing[idx] * self.detected[idx][..., None]
@@ -84,13 +86,48 @@ class Prepared:
         hide = present & run.to(dev)[..., None] & (y > line[..., None])
         return torch.where(hide[..., None], gone, xy).reshape(B, T, 34)
 
+    def sparsified(
+        self, idx, x: torch.Tensor, share: float, gen: torch.Generator, most: int = 8
+    ) -> torch.Tensor:
+        """``x`` (the input of the sequences ``idx``) cut to its ``k ~ U{1..most}`` most confident
+        keypoints in every detected step, in a share ``share`` of the sequences: a person the
+        detector sees faintly (small, blurred, dark, half cut by the frame), whose keypoints
+        mostly fall under the pipeline's confidence rule. The simulator's people keep at least
+        five keypoints; real OpenPifpaf detections keep one to eight in a tenth of KITTI."""
+        if self.confidence is None:
+            raise ValueError("this Prepared has no keypoint confidences")
+        B, T, _ = x.shape
+        dev = x.device
+        xy = x.reshape(B, T, 17, 2)
+        if self.missing is None:
+            gone = torch.zeros((), dtype=x.dtype, device=dev)
+        else:
+            gone = self.missing[idx].reshape(-1, 1, 17, 2)
+        present = (xy != gone).any(-1) & self.detected[idx][..., None]
+        conf = torch.where(present, self.confidence[idx], -1.0)
+        rank = conf.argsort(-1, descending=True).argsort(-1)  # 0 = most confident
+        chosen = (torch.rand(B, generator=gen) < share).to(dev)
+        k = torch.randint(1, most + 1, (B,), generator=gen).to(dev)
+        hide = present & chosen[:, None, None] & (rank >= k[:, None, None])
+        return torch.where(hide[..., None], gone, xy).reshape(B, T, 34)
+
     def with_rule(self, thresholds: torch.Tensor) -> Prepared:
         """A copy whose ``x`` went through :meth:`ruled` for every sequence (one threshold per
         sequence); targets are shared."""
         x = self.ruled(torch.arange(len(self), device=self.x.device), thresholds)
         conf = self.confidence.clone()
-        conf[conf < thresholds.to(conf)[:, None, None]] = 0.0
+        conf[~kept_by_rule(conf, thresholds)] = 0.0
         return Prepared(x, self.detected, self.has_truth, self.targets, conf, self.missing)
+
+
+def kept_by_rule(conf: torch.Tensor, thresholds: torch.Tensor) -> torch.Tensor:
+    """The keypoint rule of :func:`mtvideo.pose.rule.kept_keypoints` on confidences (N, T, 17)
+    with one threshold per sequence (N,)."""
+    thr = thresholds.to(conf)[:, None, None]
+    if MIN_KEPT <= 0:
+        return conf >= thr
+    kth = conf.sort(-1, descending=True).values[..., MIN_KEPT - 1 : MIN_KEPT]
+    return (conf >= torch.minimum(thr, kth)) & (conf > 0)
 
 
 def prepare(data: TrajectoryData, zero_missing: bool = True, device="cpu") -> Prepared:

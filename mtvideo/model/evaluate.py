@@ -87,10 +87,14 @@ PRIOR_HEIGHT_M = 1.7
 
 
 def apply_keypoint_rule(data: TrajectoryData, threshold: float) -> TrajectoryData:
-    """``data`` with every keypoint under ``threshold`` confidence zeroed (x, y and confidence),
-    exactly as ``mtvideo process`` prepares keypoints for the localizer."""
+    """``data`` with every keypoint the pipeline's rule drops zeroed (x, y and confidence):
+    under ``threshold`` confidence, unless fewer than ``MIN_KEPT`` reach it
+    (:func:`mtvideo.pose.rule.kept_keypoints`), exactly as ``mtvideo process`` prepares
+    keypoints for the localizer."""
+    from mtvideo.pose.rule import kept_keypoints
+
     kps = np.array(data.keypoints, dtype=np.float32, copy=True)
-    kps[np.nan_to_num(kps[..., 2], nan=0.0) < threshold] = 0.0
+    kps[~kept_keypoints(kps[..., 2], threshold)] = 0.0
     return replace(data, keypoints=kps)
 
 

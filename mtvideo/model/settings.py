@@ -34,6 +34,11 @@ class TrainSettings:
     hidden over a random run of steps (every keypoint below a random line across the skeleton
     made missing), as parked cars and other people hide it in real footage; the simulator
     occludes 8 % of its sequences, a third of them from below.
+
+    ``sparse_fraction`` (stages L and LT): the share of training sequences cut to their 1-8 most
+    confident keypoints in every step, as the confidence rule leaves a faint person (the
+    simulator's people keep at least five; KITTI's OpenPifpaf detections keep 1-8 in 9 % of
+    its instances, where a localizer that never saw so few answers wildly).
     """
 
     epochs: int = 200
@@ -49,6 +54,7 @@ class TrainSettings:
     clean_fraction: float = 0.0
     keypoint_rule: str = ""
     occlude_fraction: float = 0.0
+    sparse_fraction: float = 0.0
     seed: int = 0
 
     def to_dict(self) -> dict:

@@ -125,7 +125,7 @@ def train(
         s = replace(s, target="truth")
     if s.target not in ("estimated", "truth"):
         raise InputError(f"unknown target {s.target!r}; use estimated or truth")
-    for name in ("clean_fraction", "occlude_fraction"):
+    for name in ("clean_fraction", "occlude_fraction", "sparse_fraction"):
         if not 0.0 <= getattr(s, name) <= 1.0:
             raise InputError(f"{name} must be in [0, 1], got {getattr(s, name)}")
     torch.manual_seed(s.seed)
@@ -191,6 +191,8 @@ def train(
                 x = ptr.ruled(bi, _draw_thresholds(rule, len(bi), gen).to(dev))
             if s.occlude_fraction > 0 and stage != "predictor":
                 x = ptr.occluded(bi, x, s.occlude_fraction, gen)
+            if s.sparse_fraction > 0 and stage != "predictor":
+                x = ptr.sparsified(bi, x, s.sparse_fraction, gen)
             clean = None
             if stage != "localizer" and s.clean_fraction > 0:
                 draw = torch.rand(len(bi), generator=gen).to(dev) < s.clean_fraction

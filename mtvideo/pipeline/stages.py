@@ -22,6 +22,7 @@ from mtvideo.pipeline.containers import Trajectories
 from mtvideo.pipeline.history import TrackHistory
 from mtvideo.pipeline.localize import TrajectoryStage
 from mtvideo.pipeline.pose_sources import PoseSource
+from mtvideo.pose.rule import kept_keypoints
 from mtvideo.tracking.offline import OfflineCompletion, TrackedFrame
 from mtvideo.tracking.poses import DEFAULT_PADDING, BoxPadding
 from mtvideo.tracking.registry import Tracker
@@ -108,7 +109,7 @@ class FrameStages:
     def _localize(self, time_s: float, ids, boxes, kps_px: np.ndarray) -> dict:
         und = kps_px.copy()
         und[..., :2] = self.camera.undistort_pixels(kps_px[..., :2])
-        und[kps_px[..., 2] < self.kp_threshold] = 0.0
+        und[~kept_keypoints(kps_px[..., 2], self.kp_threshold)] = 0.0
         for tid, k in zip(ids, und, strict=True):
             self.history.add(int(tid), time_s, k)
         wins = [self.history.window(int(tid), time_s) for tid in ids]
