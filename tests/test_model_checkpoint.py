@@ -196,3 +196,35 @@ def test_every_registered_kind_round_trips_through_a_checkpoint(tmp_path, locali
     assert (back.localizer_kind, back.predictor_kind) == (localizer, predictor)
     assert back.localizer.config == model.localizer.config
     assert back.predictor.config == model.predictor.config
+
+
+def test_a_backend_gets_its_own_localizer_when_the_checkpoint_has_one(tmp_path):
+    small = LocalizerConfig(d_model=32, n_layers=1, dim_feedforward=64, head_hidden=64)
+    torch.manual_seed(0)
+    default = build_model(localizer_config=small).eval()
+    torch.manual_seed(1)
+    other = build_model(localizer_config=small).eval()
+    path = save_checkpoint(tmp_path / "mt.pt", default)
+    payload = torch.load(path, weights_only=True)
+    yolo = torch.load(save_checkpoint(tmp_path / "o.pt", other), weights_only=True)["localizer"]
+    payload["backend_localizers"] = {"yolo": yolo}
+    torch.save(payload, path)
+
+    x = torch.randn(2, 10, 34)
+    det = torch.ones(2, 10, dtype=torch.bool)
+    with torch.no_grad():
+        want_default = default.localizer(x, det)
+        want_yolo = other.localizer(x, det)
+    for backend, want, name in ((None, want_default, "default"),
+                                ("openpifpaf", want_default, "default"),
+                                ("yolo", want_yolo, "yolo")):  # fmt: skip
+        model, info = load_checkpoint(path, backend=backend)
+        with torch.no_grad():
+            torch.testing.assert_close(model.localizer(x, det), want)
+        assert model.metadata == {"localizer": name}
+        assert set(info["backend_localizers"]) == {"yolo"}
+        assert "state_dict" not in info["backend_localizers"]["yolo"]
+        # the predictor is shared
+        for a, b in zip(model.predictor.state_dict().values(),
+                        default.predictor.state_dict().values(), strict=True):  # fmt: skip
+            torch.testing.assert_close(a, b)

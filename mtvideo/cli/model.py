@@ -370,8 +370,9 @@ def evaluate_command(
     backend: Annotated[
         KeypointBackend,
         typer.Option(
-            help="Pose backend whose keypoint rule to apply: keypoints under its confidence "
-            "threshold are zeroed, as `mtvideo process` does."
+            help="Pose backend that made the keypoints: its keypoint rule is applied (as "
+            "`mtvideo process` applies it) and its own localizer used when the checkpoint has "
+            "one."
         ),
     ] = KeypointBackend.openpifpaf,
     all_keypoints: Annotated[
@@ -408,7 +409,7 @@ def evaluate_command(
             raise InputError("--official-localizer needs --official-predictor too")
         mt = import_official(official_localizer, official_predictor).to(device)
     elif model is not None:
-        mt, info = load_checkpoint(model, device)
+        mt, info = load_checkpoint(model, device, backend=backend.value)
         stages = {h.get("stage") for h in info.get("history", [])}
         if (
             predictor is PredictorKind.model
@@ -417,7 +418,7 @@ def evaluate_command(
         ):
             untrained = f"{model} has no trained predictor (stages: {', '.join(sorted(stages))})"
     else:
-        mt = load_model(None, device)
+        mt = load_model(None, device, backend=backend.value)
     if predictor is not PredictorKind.model:
         rule = build_model(predictor=predictor.value).predictor
         mt = MonoTransmotion(mt.localizer, rule).eval()

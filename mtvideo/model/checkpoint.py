@@ -5,7 +5,13 @@ A checkpoint is a ``torch.save`` dict (loadable with ``weights_only=True``)::
     {"format": "mtvideo-monotransmotion", "version": 1,
      "localizer": {"kind", "config", "state_dict"}, "predictor": {"kind", "config", "state_dict"},
      "history": [per training stage: stage, settings, data provenance, best epoch and metric],
-     "versions": {...}, "created": ISO time}
+     "versions": {...}, "created": ISO time,
+     "backend_localizers": {backend: {"kind", "config", "state_dict", "history"}}  # optional}
+
+``backend_localizers`` holds a localizer trained for one pose backend's keypoints, used instead
+of ``localizer`` when that backend made the keypoints (:func:`load_model` ``backend=``): the
+detectors place keypoints differently, and a localizer fine-tuned on real OpenPifpaf keypoints
+(KITTI) does worse on YOLO's than the one before it (docs/model.md).
 
 The released MonoTransmotion files (``best_loc_model.pth``, ``best_traj_model.pth``) are plain
 state_dicts with the released module names and some unused modules; :func:`import_official`
@@ -91,7 +97,18 @@ def save_checkpoint(path: str | Path, model, history: list[dict] | None = None) 
     return path
 
 
-def model_from_payload(payload: dict, where: str | Path = "<checkpoint>"):
+def localizer_spec(payload: dict, backend: str | None) -> tuple[dict, str]:
+    """The localizer entry of ``payload`` for keypoints of ``backend`` and its name: the
+    backend's own when the checkpoint has one, else the default ``localizer``."""
+    own = (payload.get("backend_localizers") or {}).get(backend) if backend else None
+    if own is not None:
+        return own, backend
+    return payload["localizer"], "default"
+
+
+def model_from_payload(
+    payload: dict, where: str | Path = "<checkpoint>", backend: str | None = None
+):
     from mtvideo.model.mt import MonoTransmotion
 
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
@@ -103,8 +120,9 @@ def model_from_payload(payload: dict, where: str | Path = "<checkpoint>"):
     if int(payload.get("version", 0)) > VERSION:
         raise InputError(f"checkpoint version {payload['version']} is newer than {VERSION}", where)
     mods = []
+    loc_spec, loc_name = localizer_spec(payload, backend)
     for part in ("localizer", "predictor"):
-        spec = payload[part]
+        spec = loc_spec if part == "localizer" else payload[part]
         module = make_module(part, spec["kind"], spec["config"])
         try:
             module.load_state_dict(spec["state_dict"])
@@ -113,6 +131,7 @@ def model_from_payload(payload: dict, where: str | Path = "<checkpoint>"):
             raise InputError(f"{part} weights do not fit its config: {msg}", where) from exc
         mods.append(module)
     model = MonoTransmotion(*mods)
+    model.metadata = {"localizer": loc_name}
     base = payload.get("time_base")
     if base is not None:
         want = {"obs_len": model.obs_len, "pred_len": model.pred_len}
@@ -128,8 +147,9 @@ def model_from_payload(payload: dict, where: str | Path = "<checkpoint>"):
     return model
 
 
-def load_checkpoint(path: str | Path, device: str = "cpu"):
-    """Load a checkpoint -> (model in eval mode, payload without the weights)."""
+def load_checkpoint(path: str | Path, device: str = "cpu", backend: str | None = None):
+    """Load a checkpoint -> (model in eval mode, payload without the weights); the localizer is
+    ``backend``'s own when the checkpoint has one (see the module docstring)."""
     path = Path(path)
     if not path.is_file():
         raise InputError("no such checkpoint file", path)
@@ -137,9 +157,14 @@ def load_checkpoint(path: str | Path, device: str = "cpu"):
         payload = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # torch raises many types for a corrupt file
         raise InputError(f"cannot read the checkpoint ({type(exc).__name__})", path) from exc
-    model = model_from_payload(payload, path).to(device).eval()
-    info = {k: v for k, v in payload.items() if k not in ("localizer", "predictor")}
+    model = model_from_payload(payload, path, backend).to(device).eval()
+    skip = ("localizer", "predictor", "backend_localizers")
+    info = {k: v for k, v in payload.items() if k not in skip}
     info["localizer"] = {k: v for k, v in payload["localizer"].items() if k != "state_dict"}
+    info["backend_localizers"] = {
+        name: {k: v for k, v in spec.items() if k != "state_dict"}
+        for name, spec in (payload.get("backend_localizers") or {}).items()
+    }
     info["predictor"] = {k: v for k, v in payload["predictor"].items() if k != "state_dict"}
     return model, info
 
@@ -153,10 +178,16 @@ def default_weights_path() -> Path | None:
     return Path(str(p)) if p.is_file() else None
 
 
-def load_model(path: str | Path | None = None, device: str = "cpu", precision: str = "fp32"):
+def load_model(
+    path: str | Path | None = None,
+    device: str = "cpu",
+    precision: str = "fp32",
+    backend: str | None = None,
+):
     """The model for inference: a checkpoint path, or None for the shipped default weights.
 
-    ``precision="bf16"`` trades a little accuracy for speed (see
+    ``backend``: the pose backend whose keypoints the model will see; its own localizer is used
+    when the checkpoint has one. ``precision="bf16"`` trades a little accuracy for speed (see
     :meth:`~mtvideo.model.mt.MonoTransmotion.set_precision`)."""
     if path is None:
         found = default_weights_path()
@@ -166,7 +197,7 @@ def load_model(path: str | Path | None = None, device: str = "cpu", precision: s
                 "installed yet); train one with `mtvideo train` and pass the checkpoint's path"
             )
         path = found
-    return load_checkpoint(path, device)[0].set_precision(precision)
+    return load_checkpoint(path, device, backend)[0].set_precision(precision)
 
 
 # -- the released state_dicts ---------------------------------------------------------------

@@ -23,6 +23,8 @@ log = logging.getLogger(__name__)
 
 class PoseSource(Protocol):
     keypoint_threshold: float
+    #: the pose backend that made the keypoints (None: unknown), which picks the localizer
+    backend: str | None
 
     def __call__(self, frame: Frame) -> list[Person]: ...
 
@@ -35,6 +37,7 @@ class EstimatorSource:
     def __init__(self, selection: Any, keypoint_threshold: float | None = None) -> None:
         self._selection = selection
         self._estimator = selection.estimator
+        self.backend: str | None = self._estimator.name or None
         own = type(self._estimator).model_keypoint_threshold
         self.keypoint_threshold = own if keypoint_threshold is None else keypoint_threshold
 
@@ -84,6 +87,7 @@ class PosesFileSource:
                 pose = meta.get("pose") or {}
                 self.source_backend = pose.get("backend") or meta.get("backend")
         own = _backend_threshold(self.source_backend)
+        self.backend = self.source_backend if own is not None else None
         if keypoint_threshold is not None:
             self.keypoint_threshold = keypoint_threshold
         else:

@@ -47,13 +47,17 @@ class Models:
     mt: Any
     pose: Any | None  # PoseSelection, or None when poses come from a file
     mt_source: str = "shipped"
+    #: the backend whose localizer ``mt`` has, and the checkpoint and device to load others
+    mt_backend: str | None = None
+    checkpoint: Path | None = None
+    device: str = "cpu"
+    _others: dict[str | None, Any] = field(default_factory=dict, repr=False)
 
     @classmethod
     def load(cls, settings: ProcessSettings) -> Models:
         from mtvideo.model import load_model
         from mtvideo.pose.base import resolve_device
 
-        mt = load_model(settings.model.checkpoint, device=str(resolve_device(settings.device)))
         pose = None
         if settings.pose.poses_file is None:
             from mtvideo.pose.select import select_estimator
@@ -65,8 +69,22 @@ class Models:
                 checkpoint=settings.pose.checkpoint,
                 **opts,
             )
+        backend = pose.name if pose is not None else None
+        device = str(resolve_device(settings.device))
+        mt = load_model(settings.model.checkpoint, device=device, backend=backend)
         source = "shipped" if settings.model.checkpoint is None else str(settings.model.checkpoint)
-        return cls(mt=mt, pose=pose, mt_source=source)
+        return cls(mt, pose, source, backend, settings.model.checkpoint, device)
+
+    def mt_for(self, backend: str | None) -> Any:
+        """The model whose localizer was trained for ``backend``'s keypoints (the checkpoint's
+        default one when it has none for it), loaded once: poses files may come from either."""
+        if backend == self.mt_backend:
+            return self.mt
+        if backend not in self._others:
+            from mtvideo.model import load_model
+
+            self._others[backend] = load_model(self.checkpoint, self.device, backend=backend)
+        return self._others[backend]
 
 
 @dataclass
@@ -157,12 +175,13 @@ def build_stages(models, settings, source, camera, fps: float) -> FrameStages:
     """The per-frame chain for a video analysed at ``fps``."""
     tracker = create_tracker(settings.tracker.name, fps, **settings.tracker.kwargs())
     gap, forget = settings.model.history_max_gap_s, settings.model.history_forget_s
-    steps, step_s = models.mt.obs_len, models.mt.step_s  # the checkpoint's time base
+    mt = models.mt_for(getattr(source, "backend", None))
+    steps, step_s = mt.obs_len, mt.step_s  # the checkpoint's time base
     history = TrackHistory(fps, gap, forget, steps, step_s)
     positions = GroundHistory(fps, gap, forget, steps, step_s)
     tilt_std = float(camera.extra.get("pose_std_deg", 0.0))
     trajectories = TrajectoryStage(
-        models.mt,
+        mt,
         camera,
         settings.model.ground_fusion,
         positions,
@@ -305,7 +324,10 @@ def summarise(run: Run, outputs: OutputSet) -> dict:
         "settings": run.settings.as_dict(),
         "pose": {**source.describe(), "model_keypoint_threshold": source.keypoint_threshold},
         "tracker": run.stages.tracker.describe(),
-        "model": {"source": run.models.mt_source, **getattr(run.models.mt, "metadata", {})},
+        "model": {
+            "source": run.models.mt_source,
+            **getattr(run.stages.trajectories.mt, "metadata", {}),
+        },
         "camera": {**run.camera.describe(), **run.camera_info},
         "analysis": {"fps": clock.fps, "every_frame": clock.every, "frames": counts.analysed},
         "counts": {
