@@ -33,6 +33,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from mtvideo.pose.rule import MIN_KEPT
+
 REPO = Path(__file__).resolve().parents[1]
 SHARED = REPO.parent / "shared" / "data"
 START, END = "<!-- results:start -->", "<!-- results:end -->"
@@ -211,17 +213,18 @@ def eth_ucy_rows(shipped: Path) -> list[dict]:
     return rows
 
 
-#: the fold runs of stage LK (scripts/train_default.sh): each left one fold of KITTI's images out
+#: the fold runs of stages LK and LK2 (scripts/train_default.sh): each left one fold of KITTI's
+#: images out of both passes
 KITTI_FOLDS = 5
 
 
 def kitti_out_of_fold(runs: Path, data, threshold: float) -> dict | None:
-    """Mean |Δr| and coverage of the LK fold models, each on the images it never saw (through
+    """Mean |Δr| and coverage of the LK2 fold models, each on the images it never saw (through
     the pipeline rule), or None when ``runs`` lacks them."""
     from mtvideo.model.data import group_folds
     from mtvideo.model.evaluate import evaluate
 
-    paths = [runs / f"LK.f{i}.pt" for i in range(1, KITTI_FOLDS + 1)]
+    paths = [runs / f"LK2.f{i}.pt" for i in range(1, KITTI_FOLDS + 1)]
     if not all(p.is_file() for p in paths):
         return None
     folds = group_folds(data.scene, KITTI_FOLDS)
@@ -356,10 +359,11 @@ def markdown(rows, fusion, eth, kitti, meta) -> str:
         "`train.json`, `mtvideo evaluate`): mean |r̂ − r| (m), relative error, and for the "
         "localizer the share of errors within ln 2·b (0.5 when b is honest). Pipeline rule: the "
         f"keypoints under confidence {kitti['kp_threshold']} are dropped, as `mtvideo process` "
-        "drops them. Height prior: r = f·1.7 m / keypoint height, times its best single factor "
-        "fitted on this file. The shipped localizer's last stage trained on these frames (stage "
-        "LK), so its rows are in-sample; the out-of-fold row scores the same recipe run five "
-        "times, each time on the images it left out.",
+        f"drops them, unless fewer than {MIN_KEPT} reach it (then the {MIN_KEPT} most confident "
+        "stay). Height prior: r = f·1.7 m / keypoint height, times its best single factor "
+        "fitted on this file. The shipped localizer's last stages trained on these frames "
+        "(stages LK and LK2), so its rows are in-sample; the out-of-fold row scores the same "
+        "recipe run five times, each time on the images it left out.",
         "",
         "| keypoints | method | mean | rel. % | coverage / factor | " + " | ".join(bins) + " |",
         "|---|---|---|---|---|" + "---|" * len(bins),

@@ -81,12 +81,31 @@ PY
         (( i % 2 )) || wait
     done
     wait
+    # Stage LK2: a second pass from LK (fold I from LK.fI) with KITTI weighted 4x (40 copies
+    # beside the 6000 sequences: KITTI's people are a few percent smaller in metres than the
+    # simulator's, which one light pass left as a +4 % distance bias) and a tenth of the
+    # sequences cut to their 1-8 most confident keypoints (--sparse-fraction), under the
+    # keypoint rule with its floor (mtvideo/pose/rule.py); one epoch. 25 copies kept more of the
+    # simulator's far people but fitted KITTI less well out of fold (1.56 against 1.45 m).
+    lk2=("${lk[@]}" --extra-repeat 40 --sparse-fraction 0.1)
+    "${mt[@]}" localizer "${lk2[@]}" --init "$runs/LK.pt" --out "$runs/LK2.pt" \
+        > "$runs/LK2.log" 2>&1 &
+    for i in 1 2 3 4 5; do
+        "${mt[@]}" localizer "${lk2[@]}" --init "$runs/LK.f$i.pt" --hold-out-fold "$i/5" \
+            --out "$runs/LK2.f$i.pt" > "$runs/LK2.f$i.log" 2>&1 &
+        (( i % 2 )) && wait
+    done
+    wait
 fi
 # Stage P: the shipped, noise-aware predictor, trained on real ETH/UCY motion with known noise,
-# beside the localizer of LK (or of LT without KITTI). The shipped file is this one.
+# beside the localizer of LK2 (or of LT without KITTI). The shipped file is this one.
 loc=$runs/LT.pt
-[[ -n ${KITTI:-} ]] && loc=$runs/LK.pt
+[[ -n ${KITTI:-} ]] && loc=$runs/LK2.pt
 "$bin/python" "$root/scripts/train_predictor.py" --localizer "$loc" --out "$runs/MT.pt" \
     --eth-ucy "$ETH_UCY" > "$runs/P.log" 2>&1
-"$bin/python" "$root/scripts/ship_model.py" "$runs/MT.pt"
+ship=("$runs/MT.pt")
+# YOLO keypoints keep the localizer of LK: LK2 (tuned harder on real OpenPifpaf keypoints)
+# places the example clip's YOLO people 7 % too far against LK's 6 % (docs/model.md)
+[[ -n ${KITTI:-} ]] && ship+=(--backend-localizer "yolo=$runs/LK.pt")
+"$bin/python" "$root/scripts/ship_model.py" "${ship[@]}"
 "$bin/python" "$root/benchmarks/results.py" --data "$data" --runs "$runs"

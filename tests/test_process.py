@@ -126,6 +126,7 @@ def test_summary(full_run):
     assert summary["counts"]["frames"] == 150
     assert summary["input"]["frame_count"] == 150 and summary["input"]["width"] == 768
     assert summary["pose"]["backend"] == "yolo"
+    assert summary["model"]["localizer"] == "yolo"  # the shipped file's localizer for YOLO
     assert summary["camera"]["pose_known"] is True
     assert set(summary["time_per_frame_s"]) == {"decode", "pose", "track", "model", "render",
                                                  "write"}  # fmt: skip

@@ -43,6 +43,8 @@ def test_tracker_options_reach_the_tracker(tmp_path, example_clip, short_poses):
     summary = json.loads((out / "campus_walk.summary.json").read_text())
     assert summary["tracker"]["min_hits"] == 1 and summary["tracker"]["iou_threshold"] == 0.2
     assert summary["settings"]["tracker"]["options"] == {"min_hits": 1, "iou_threshold": 0.2}
+    # the poses file says YOLO made it: the model uses the localizer trained for YOLO
+    assert summary["model"]["localizer"] == "yolo"
 
 
 def test_wrong_tracker_options_are_one_line(tmp_path, example_clip, short_poses):

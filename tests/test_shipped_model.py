@@ -1,5 +1,6 @@
 """The shipped MonoTransmotion checkpoint: it loads, gives finite and plausible output on real
-OpenPifpaf keypoints (KITTI, never trained on), and ``mtvideo evaluate`` on it still gives the
+OpenPifpaf keypoints (KITTI), meets the project's KITTI bar through the pipeline's keypoint rule,
+keeps a localizer of its own for YOLO keypoints, and ``mtvideo evaluate`` on it still gives the
 numbers of the results table (``docs/results.json``, written by ``benchmarks/results.py`` from this
 same code: a snapshot that catches unintended drift, not an independent check of correctness)."""
 
@@ -83,6 +84,28 @@ def test_real_keypoints_give_finite_plausible_distances(kitti):
     assert err[big].mean() > err[~big].mean()
     future = mt.predict(np.array([[[0.0, 0.0], [0.6, 0.0], [1.2, 0.0], [1.8, 0.0]]]))
     assert np.isfinite(future).all() and future[0, -1, 0] > 2.5  # keeps walking forward
+
+
+def test_kitti_through_the_pipeline_rule_beats_the_bar_and_the_height_prior(kitti):
+    """Issue 15's bar: mean |Δr| <= 1.3 m on KITTI train.json through ``process``'s keypoint
+    rule (in-sample: the localizer's last stages saw these frames; the out-of-fold number of the
+    same recipe is in the results table), below the best single-factor height prior measured by
+    the same rule and from every keypoint, with an honest b (half the errors within ln 2 b)."""
+    from mtvideo.model.evaluate import evaluate
+
+    result = evaluate(load_model(None), kitti, kp_threshold=0.15)
+    err = result.overall.dist_err
+    assert err <= 1.3
+    assert err < result.baselines["height prior"]["dist_err"]
+    assert err < result.baselines["height prior, every keypoint"]["dist_err"]
+    assert 0.4 <= result.overall.dist_coverage <= 0.6
+
+
+def test_yolo_keypoints_get_their_own_localizer():
+    payload = torch.load(SHIPPED, map_location="cpu", weights_only=True)
+    assert set(payload["backend_localizers"]) == {"yolo"}
+    assert load_model(None, backend="yolo").metadata == {"localizer": "yolo"}
+    assert load_model(None, backend="openpifpaf").metadata == {"localizer": "default"}
 
 
 def test_kitti_evaluation_matches_results_json_snapshot(shared_data, tmp_path):
