@@ -79,3 +79,31 @@ def test_ctrl_c_parallel_batch(tmp_path, example_clip):
     assert _stderr_lines(result) == ["interrupted, re-run to resume"], result.stderr
     time.sleep(1)  # the workers end after the parent has reported
     assert _temporary_files(out) == []
+
+
+def test_a_ctrl_c_inside_an_import_is_delivered_again_outside(tmp_path, monkeypatch):
+    """The SIGINT handler (the CLI's and every worker's) does not raise inside the import
+    machinery (where the interpreter prints "Exception ignored" tracebacks); it sends the signal
+    again later."""
+    import importlib
+
+    from mtvideo import interrupts
+
+    sent = []
+    monkeypatch.setattr(interrupts.os, "kill", lambda pid, sig: sent.append((pid, sig)))
+    monkeypatch.setattr(interrupts, "RESIGNAL_S", 0.0)
+    (tmp_path / "interrupted_during_import.py").write_text(
+        "import signal, sys\n"
+        "from mtvideo.interrupts import interrupt_outside_imports\n"
+        "interrupt_outside_imports(signal.SIGINT, sys._getframe())\n"
+        "REACHED = True\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    module = importlib.import_module("interrupted_during_import")
+    assert module.REACHED
+    deadline = time.time() + 5
+    while not sent and time.time() < deadline:
+        time.sleep(0.01)
+    assert sent == [(os.getpid(), signal.SIGINT)]
+    with pytest.raises(KeyboardInterrupt):
+        interrupts.interrupt_outside_imports(signal.SIGINT, sys._getframe())

@@ -18,16 +18,18 @@ from pathlib import Path
 
 from mtvideo.batch.discover import VideoJob
 from mtvideo.batch.job import JobResult
+from mtvideo.interrupts import interrupt_outside_imports
 
 
 def _worker(tasks, results, settings_dict, out_root, settings_sha, versions, threads) -> None:
     """Run videos from ``tasks`` until ``None``; Ctrl-C ends it quietly (the parent reports it).
 
     The process starts with SIGINT ignored (see :func:`_start_ignoring_sigint`), so Ctrl-C during
-    its imports cannot print a traceback; from here on it raises KeyboardInterrupt again, which
-    lets the running video discard its temporary files before the worker returns.
+    its imports cannot print a traceback; from here on it raises KeyboardInterrupt again
+    (outside imports: :func:`~mtvideo.interrupts.interrupt_outside_imports`), which lets the
+    running video discard its temporary files before the worker returns.
     """
-    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGINT, interrupt_outside_imports)
     try:
         os.environ.setdefault("OMP_NUM_THREADS", str(threads))
         import torch

@@ -87,6 +87,9 @@ def main() -> None:
     2-core development machine). The objects are left to the operating system; every output is
     closed and committed before, and exit handlers still run.
     """
+    from mtvideo.interrupts import install
+
+    install()
     try:
         app()
     except KeyboardInterrupt:
