@@ -56,8 +56,17 @@ def test_keypoint_rule_zeroes_low_confidence_keypoints(shared_data):
     ruled = apply_keypoint_rule(data, 0.15)
     k, kr = np.asarray(data.keypoints), np.asarray(ruled.keypoints)
     low = k[..., 2] < 0.15
-    assert low.any() and (kr[low] == 0).all()
-    np.testing.assert_array_equal(kr[~low], k[~low])
+    kept = kr[..., 2] > 0
+    np.testing.assert_array_equal(kr[kept], k[kept])  # what stays is untouched
+    assert (kr[~kept] == 0).all()
+    assert not (kept & ~(k[..., 2] > 0)).any()
+    # over the threshold always stays; under it only as the floor of the 7 most confident
+    assert kept[~low & (k[..., 2] > 0)].all()
+    rescued = kept & low
+    enough = (~low & (k[..., 2] > 0)).sum(-1) >= 7
+    assert rescued.any() and not rescued[enough].any()
+    assert (kept.sum(-1)[~enough] >= np.minimum(7, (k[..., 2] > 0).sum(-1)[~enough])).all()
+    assert low.any() and (kr[low & ~rescued] == 0).all()
 
 
 def test_kitti_frames_mixed_into_training_and_scored_out_of_fold(shared_data, tmp_path):
