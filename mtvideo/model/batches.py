@@ -58,6 +58,17 @@ class Prepared:
             gone = self.missing[idx] * self.detected[idx][..., None]
         return torch.where(keep, self.x[idx], gone)
 
+    def _keypoints(self, idx, x: torch.Tensor):
+        """``x`` as (B, T, 17, 2), the input of a missing keypoint, and which are present."""
+        B, T, _ = x.shape
+        xy = x.reshape(B, T, 17, 2)
+        if self.missing is None:
+            gone = torch.zeros((), dtype=x.dtype, device=x.device)
+        else:
+            gone = self.missing[idx].reshape(-1, 1, 17, 2)
+        present = (xy != gone).any(-1) & self.detected[idx][..., None]
+        return xy, gone, present
+
     def occluded(
         self, idx, x: torch.Tensor, share: float, gen: torch.Generator, cut=(0.3, 0.9)
     ) -> torch.Tensor:
@@ -67,12 +78,7 @@ class Prepared:
         height (from its top keypoint) becomes missing. The top keypoint always stays."""
         B, T, _ = x.shape
         dev = x.device
-        xy = x.reshape(B, T, 17, 2)
-        if self.missing is None:
-            gone = torch.zeros((), dtype=x.dtype, device=dev)
-        else:
-            gone = self.missing[idx].reshape(-1, 1, 17, 2)
-        present = (xy != gone).any(-1) & self.detected[idx][..., None]
+        xy, gone, present = self._keypoints(idx, x)
         y = xy[..., 1]
         top = torch.where(present, y, torch.inf).amin(-1)
         bottom = torch.where(present, y, -torch.inf).amax(-1)
@@ -98,12 +104,7 @@ class Prepared:
             raise ValueError("this Prepared has no keypoint confidences")
         B, T, _ = x.shape
         dev = x.device
-        xy = x.reshape(B, T, 17, 2)
-        if self.missing is None:
-            gone = torch.zeros((), dtype=x.dtype, device=dev)
-        else:
-            gone = self.missing[idx].reshape(-1, 1, 17, 2)
-        present = (xy != gone).any(-1) & self.detected[idx][..., None]
+        xy, gone, present = self._keypoints(idx, x)
         conf = torch.where(present, self.confidence[idx], -1.0)
         rank = conf.argsort(-1, descending=True).argsort(-1)  # 0 = most confident
         chosen = (torch.rand(B, generator=gen) < share).to(dev)
