@@ -88,3 +88,12 @@ def test_rule_predictors_replace_the_model(tmp_path, example_clip, short_poses):
     assert np.allclose(kalman_steps, kalman_steps[:, :1], atol=1e-3)  # open-loop: straight too
     assert not np.allclose(preds["kalman"], preds["cv"], atol=0.05)
     assert not np.allclose(preds["mt"], preds["cv"], atol=0.05)
+
+
+def test_a_poses_file_run_loads_the_localizer_of_its_backend_once(short_poses):
+    from mtvideo.pipeline import Models, ProcessSettings
+    from mtvideo.pipeline.settings import PoseSettings
+
+    models = Models.load(ProcessSettings(pose=PoseSettings(poses_file=short_poses)))
+    assert models.mt.metadata == {"localizer": "yolo"}
+    assert models.mt_for("yolo") is models.mt and not models._others

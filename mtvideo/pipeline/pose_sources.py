@@ -57,6 +57,27 @@ def _backend_threshold(name: str | None) -> float | None:
         return None
 
 
+def sidecar_backend(path: Path) -> str | None:
+    """The pose backend a poses file's metadata sidecar names, as written (None without one)."""
+    from mtvideo.pose.run import metadata_path
+
+    sidecar = metadata_path(Path(path))
+    if not sidecar.is_file():
+        return None
+    with contextlib.suppress(OSError, ValueError, AttributeError):
+        meta = json.loads(sidecar.read_text(encoding="utf-8"))
+        pose = meta.get("pose") or {}
+        return pose.get("backend") or meta.get("backend")
+    return None
+
+
+def file_backend(path: Path) -> str | None:
+    """The registered backend that made a poses file (None: unknown), as
+    :attr:`PosesFileSource.backend` will say."""
+    name = sidecar_backend(path)
+    return name if _backend_threshold(name) is not None else None
+
+
 class PosesFileSource:
     """Precomputed poses (``mtvideo poses`` output or OpenPifpaf JSON lines), by frame index.
 
@@ -69,7 +90,6 @@ class PosesFileSource:
         self, path: Path, frame_count: int, keypoint_threshold: float | None = None
     ) -> None:
         from mtvideo.pose.jsonio import read_poses
-        from mtvideo.pose.run import metadata_path
 
         self.path = Path(path)
         self._by_frame = {pf.index: pf.people for pf in read_poses(self.path)}
@@ -79,13 +99,7 @@ class PosesFileSource:
                 f"{frame_count} frames",
                 self.path,
             )
-        self.source_backend: str | None = None
-        sidecar = metadata_path(self.path)
-        if sidecar.is_file():
-            with contextlib.suppress(OSError, ValueError, AttributeError):
-                meta = json.loads(sidecar.read_text(encoding="utf-8"))
-                pose = meta.get("pose") or {}
-                self.source_backend = pose.get("backend") or meta.get("backend")
+        self.source_backend = sidecar_backend(self.path)
         own = _backend_threshold(self.source_backend)
         self.backend = self.source_backend if own is not None else None
         if keypoint_threshold is not None:

@@ -25,7 +25,12 @@ from mtvideo.pipeline.containers import Trajectories
 from mtvideo.pipeline.history import TrackHistory
 from mtvideo.pipeline.localize import GroundHistory, TrajectoryStage
 from mtvideo.pipeline.outputs import OutputSet, output_paths
-from mtvideo.pipeline.pose_sources import EstimatorSource, PosesFileSource, PoseSource
+from mtvideo.pipeline.pose_sources import (
+    EstimatorSource,
+    PosesFileSource,
+    PoseSource,
+    file_backend,
+)
 from mtvideo.pipeline.settings import ProcessSettings
 from mtvideo.pipeline.sinks import RunContext
 from mtvideo.pipeline.stages import FrameStages
@@ -69,7 +74,9 @@ class Models:
                 checkpoint=settings.pose.checkpoint,
                 **opts,
             )
-        backend = pose.name if pose is not None else None
+        # the localizer for the backend that makes (or made) the keypoints, loaded once
+        poses_file = settings.pose.poses_file
+        backend = pose.name if pose is not None else file_backend(poses_file)
         device = str(resolve_device(settings.device))
         mt = load_model(settings.model.checkpoint, device=device, backend=backend)
         source = "shipped" if settings.model.checkpoint is None else str(settings.model.checkpoint)
