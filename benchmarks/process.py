@@ -21,12 +21,17 @@ Four parts, each printing a table:
   ratios are of the best rounds, in wall time and in CPU time (target: <= 1.10 without the MP4,
   <= 1.20 with it). Ultralytics' trackers need the ``lap`` package, which mtvideo does not depend
   on: ``pip install lap`` (the script says so when it is missing).
-* **fps25**: the clip's frames (``--frames25``, all 150) re-timed to 25 fps (same frames, one
-  every 1/25 s, written with PyAV to a temporary MP4; ``--repeat25 N`` plays them N times back to
-  back for a longer clip), processed with ``--no-video`` at the default analysis rate and with
+* **fps25**: the clip's frames (``--frames25``, all 150) re-timed to a 25 fps MP4 (written with
+  PyAV to a temporary file), processed with ``--no-video`` at the default analysis rate and with
   ``--analysis-fps 0`` (every frame), alternating; prints the speed-up (target: >= 3), or
-  "analysis-fps: not available" when ``process`` lacks the option. Start-up (about 7 s of CPU)
-  is paid by both, so the speed-up grows with the clip's length towards 25 / the analysis rate.
+  "analysis-fps: not available" when ``process`` lacks the option. ``--retime25 hold`` (the
+  default) keeps the scene's own clock: the 7 fps clip's 21.4 s become 536 frames at 25 fps, each
+  source frame shown until the next one's time, as a 25 fps camera filming the same walk would
+  record it (people move at their real speed, so the default rate analyses the scene as the
+  accuracy table in docs/analysis_rate.md measures it). ``--retime25 fast`` plays the 150 frames
+  one every 1/25 s instead (a 6 s clip whose people walk 3.6 times too fast). ``--repeat25 N``
+  plays the clip N times back to back. Start-up (about 7 s of CPU) is paid by both, so the
+  speed-up grows with the clip's length towards 25 / the analysis rate.
 * **batch**: the YOLO backend's :meth:`batch` on ``--batch-frames`` frames at batch 1, 2 and 4:
   CPU and wall time per frame, and the largest keypoint difference from batch 1.
 
@@ -74,11 +79,18 @@ print(frames)
 
 
 def write_clip(
-    src: Path, dst: Path, frames: int | None, fps: float | None = None, repeat: int = 1
+    src: Path,
+    dst: Path,
+    frames: int | None,
+    fps: float | None = None,
+    repeat: int = 1,
+    hold: bool = False,
 ) -> int:
     """Copy the first ``frames`` frames of ``src`` (``repeat`` times back to back) to an H.264 MP4
     timed at ``fps`` (default: the source's), nearly losslessly (CRF 12), so every contender
-    decodes the same pixels. Returns the number of frames written."""
+    decodes the same pixels. With ``hold`` the source's clock is kept: each source frame is
+    written as many times as ``fps`` ticks fall before the next source frame's time (a 7 fps
+    frame becomes 3 or 4 frames at 25 fps). Returns the number of frames written."""
     import av
 
     from mtvideo.video import open_video
@@ -95,14 +107,20 @@ def write_clip(
                     stream.pix_fmt = "yuv420p"
                     stream.options = {"crf": "12", "preset": "veryfast"}
                     stream.codec_context.time_base = 1 / rate
+                step = 1.0 / reader.fps
+                start = written / float(rate)  # this pass's start on the output clock
                 for index, frame in enumerate(reader):
                     if frames is not None and index >= frames:
                         break
                     video_frame = av.VideoFrame.from_ndarray(frame.image, format="rgb24")
-                    video_frame.pts = written  # one tick of 1/fps per frame
-                    video_frame.time_base = 1 / rate
-                    out.mux(stream.encode(video_frame))
-                    written += 1
+                    # ticks of 1/fps until the source's next frame is due (one without hold)
+                    ends = start + (index + 1) * step
+                    copies = max(round(ends * float(rate)) - written, 1) if hold else 1
+                    for _ in range(copies):
+                        video_frame.pts = written  # one tick of 1/fps per frame
+                        video_frame.time_base = 1 / rate
+                        out.mux(stream.encode(video_frame))
+                        written += 1
         out.mux(stream.encode(None))
     return written
 
@@ -311,7 +329,8 @@ def ultralytics_part(args: argparse.Namespace, console, tmp: Path) -> None:
 
 def fps25_part(args: argparse.Namespace, console, tmp: Path) -> None:
     clip = tmp / f"{args.video.stem}.25fps.mp4"
-    n = write_clip(args.video, clip, args.frames25, 25.0, repeat=args.repeat25)
+    hold = args.retime25 == "hold"
+    n = write_clip(args.video, clip, args.frames25, 25.0, repeat=args.repeat25, hold=hold)
     if not has_option("--analysis-fps"):
         console.print(f"analysis-fps: not available (mtvideo process has no --analysis-fps; "
                       f"{n} frames at 25 fps not timed)")  # fmt: skip
@@ -325,7 +344,8 @@ def fps25_part(args: argparse.Namespace, console, tmp: Path) -> None:
     }
     runs = alternate(commands, max(args.rounds, 1))
     every = "--analysis-fps 0"
-    title = f"{n} frames of {args.video.name} re-timed to 25 fps, --no-video"
+    how = "its own clock kept" if hold else "one source frame per 1/25 s"
+    title = f"{args.video.name} re-timed to 25 fps ({how}): {n} frames, --no-video"
     console.print(timing_table(title, runs, n, every, "every frame"))
     wall = best(runs[every], "wall") / best(runs["default rate"], "wall")
     cpu = best(runs[every], "cpu") / best(runs["default rate"], "cpu")
@@ -401,6 +421,12 @@ def main() -> None:
     parser.add_argument("--frames25", type=int, default=150, help="fps25: frames re-timed")
     parser.add_argument(
         "--repeat25", type=int, default=1, help="fps25: the frames this many times back to back"
+    )
+    parser.add_argument(
+        "--retime25",
+        choices=("hold", "fast"),
+        default="hold",
+        help="fps25: keep the clip's clock (hold) or play its frames at 25 fps (fast)",
     )
     parser.add_argument("--imgsz", type=int, default=1280, help="YOLO inference size")
     parser.add_argument("--batch-frames", type=int, default=16, help="batch: frames timed")
