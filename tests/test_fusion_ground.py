@@ -62,6 +62,12 @@ def test_sigma_grows_with_distance(camera):
     # a less certain camera tilt widens it
     _, wider, _ = ground_position(camera, kps, boxes, pose_std_deg=1.0)
     assert (wider > sigma).all()
+    # and so does a less certain camera height, by its share of each ground distance
+    _, taller, _ = ground_position(camera, kps, boxes, height_rel_std=0.08)
+    std, taller_std = sigma / fusion.LAPLACE_B_PER_STD, taller / fusion.LAPLACE_B_PER_STD
+    d = np.linalg.norm(xy - foot, axis=1)
+    np.testing.assert_allclose(np.square(taller_std) - np.square(std), np.square(0.08 * d),
+                               rtol=0.02)  # fmt: skip
 
 
 def test_unusable_without_visible_feet(camera):
@@ -87,6 +93,25 @@ def test_fuse_ground_weights_by_uncertainty():
     assert b[0] < 0.1
     np.testing.assert_array_equal(xy[2], [5.0, 5.0])  # no feet: the network's as is
     assert b[2] == 2.0
+
+
+def test_fuse_ground_widens_the_network_by_the_focal_uncertainty():
+    """A self-calibrated focal length known to 15 % makes the network's distances 15 % uncertain:
+    its b grows by that share of the ground distance from the camera's foot point, in quadrature,
+    and the fusion leans towards the feet."""
+    geo = np.array([[0.0, 20.0], [0.0, 5.0]])
+    net = np.array([[0.0, 22.0], [0.0, 5.5]])
+    args = (geo, np.array([1.0, 1.0]), np.array([True, True]), net, np.array([1.0, 1.0]))
+    plain_xy, plain_b = fuse_ground(*args, b_net_scale=1.0)
+    xy, b = fuse_ground(*args, b_net_scale=1.0, net_rel_std=0.15, origin_xy=np.zeros(2))
+    b_net = np.hypot(1.0, fusion.LAPLACE_B_PER_STD * 0.15 * np.array([22.0, 5.5]))
+    w_net = 1.0 / (1.0 + np.square(b_net))  # the feet's b is 1
+    np.testing.assert_allclose(xy[:, 1], geo[:, 1] + w_net * (net[:, 1] - geo[:, 1]))
+    assert (xy[:, 1] < plain_xy[:, 1]).all() and (b > plain_b).all()
+    # without an origin, or at 0, nothing changes
+    same_xy, same_b = fuse_ground(*args, b_net_scale=1.0, net_rel_std=0.0, origin_xy=np.zeros(2))
+    np.testing.assert_array_equal(same_xy, plain_xy)
+    np.testing.assert_array_equal(same_b, plain_b)
 
 
 def test_kitti_ankle_path_uncertainty_is_honest(shared_data):

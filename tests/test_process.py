@@ -159,6 +159,15 @@ def test_without_a_camera_file_the_run_self_calibrates(tmp_path, example_clip, p
     assert camera["pose_known"] is True and camera["source"].startswith("self-calibrated")
     assert calib["ok"] is True and calib["n_people"] >= 5
     assert calib["height_m_std"] > 0 and calib["pitch_deg_std"] > 0
+    # the spread the ground fusion used: the tilt's, the height's and the focal length's
+    used = camera["fusion_uncertainty"]
+    assert used["pose_std_deg"] == pytest.approx(calib["pitch_deg_std"], rel=1e-3)
+    assert used["height_rel_std"] == pytest.approx(
+        calib["height_m_std"] / calib["height_m"], rel=1e-2
+    )
+    assert used["focal_rel_std"] == pytest.approx(
+        calib["focal_px_std"] / calib["focal_px"], rel=1e-2
+    )
     df = _tracks(tmp_path)
     assert (df["bev_y_m"] > 0).all() and (df["predicted"] == 1).any()
 

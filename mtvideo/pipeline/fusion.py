@@ -160,6 +160,7 @@ def ground_position(
     boxes_px: np.ndarray,
     pose_std_deg: float = 0.0,
     feet: FeetModel = DEFAULT_FEET,
+    height_rel_std: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Each person's ground position from where the feet are seen, its uncertainty, usability.
 
@@ -175,6 +176,8 @@ def ground_position(
         pose_std_deg: the uncertainty of the camera's tilt (degrees, one standard deviation),
             e.g. of a self-calibration or an assumed level camera; 0 for a measured calibration.
             A ray's elevation error moves the ground point along the ray like a pixel error.
+        height_rel_std: the relative uncertainty of the camera's height (a self-calibration's):
+            every ground point's distance from the camera's foot point scales with the height.
 
     Returns:
         xy_world (N, 2), sigma_m (N,) the Laplace scale b of the position's error (its error
@@ -211,7 +214,9 @@ def ground_position(
     # their weighted mean has sqrt(w_a² + w_b²) of one cue's; a tilt error moves both alike
     mix = np.hypot(1.0 - w, w)
     angle = np.hypot(mix * err_px / f, np.radians(pose_std_deg))
-    std = np.hypot(angle * (d**2 + H**2) / H, feet.contact_std_m)
+    std = np.sqrt(
+        np.square(angle * (d**2 + H**2) / H) + feet.contact_std_m**2 + np.square(height_rel_std * d)
+    )
     sigma[usable] = LAPLACE_B_PER_STD * std
     return xy, sigma, usable
 
@@ -223,15 +228,24 @@ def fuse_ground(
     xy_net: np.ndarray,
     b_net: np.ndarray,
     b_net_scale: float = NET_B_SCALE,
+    net_rel_std: float = 0.0,
+    origin_xy: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """One ground position (N, 2) and Laplace scale b (N,) from the feet and the network.
 
-    ``b_net`` (the localizer's ``sigma_m``) is first multiplied by ``b_net_scale``. Then
+    ``b_net`` (the localizer's ``sigma_m``) is first multiplied by ``b_net_scale``; with
+    ``net_rel_std`` (the relative uncertainty of an estimated focal length, to which the
+    network's distances are proportional) the network's position also gets that share of its
+    ground distance from ``origin_xy`` (the camera's foot point) in quadrature. Then
     inverse-variance weighting of the two positions (a Laplace of scale b has variance 2b²);
     where the feet are not usable, or either input is not finite, the usable one is kept as is.
     """
     xy_net = np.asarray(xy_net, dtype=np.float64)
     b_net = b_net_scale * np.asarray(b_net, dtype=np.float64)
+    if net_rel_std > 0 and origin_xy is not None:
+        d_net = np.linalg.norm(xy_net - np.asarray(origin_xy, dtype=np.float64), axis=-1)
+        # the same Gaussian-to-Laplace conversion as the feet's (LAPLACE_B_PER_STD)
+        b_net = np.hypot(b_net, LAPLACE_B_PER_STD * net_rel_std * d_net)
     xy = xy_net.copy()
     b = b_net.copy()
     geo_ok = (

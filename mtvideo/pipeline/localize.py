@@ -107,6 +107,8 @@ class TrajectoryStage:
         pose_std_deg: float = 0.0,
         feet: FeetModel = DEFAULT_FEET,
         predictor: str = "mt",
+        focal_rel_std: float = 0.0,
+        height_rel_std: float = 0.0,
     ) -> None:
         self.mt = mt
         self.camera = camera
@@ -117,6 +119,8 @@ class TrajectoryStage:
         self.step_s = float(mt.step_s)
         self.positions = positions
         self.pose_std_deg = pose_std_deg
+        self.focal_rel_std = focal_rel_std
+        self.height_rel_std = height_rel_std
         self.feet = feet
         if predictor == "mt":
             self.predict = mt.predict
@@ -164,9 +168,18 @@ class TrajectoryStage:
             return world[:, :2], b, r
         current = windows[idx, last]
         geo, geo_b, usable = ground_position(
-            self.camera, current, boxes, self.pose_std_deg, self.feet
+            self.camera, current, boxes, self.pose_std_deg, self.feet, self.height_rel_std
         )
-        xy, b = fuse_ground(geo, geo_b, usable, world[:, :2], b, self.feet.net_b_scale)
+        xy, b = fuse_ground(
+            geo,
+            geo_b,
+            usable,
+            world[:, :2],
+            b,
+            self.feet.net_b_scale,
+            self.focal_rel_std,
+            self.camera.center_world[:2],
+        )
         height = np.nan_to_num(
             loc.box_size_m[idx, last, 0].astype(np.float64), nan=FALLBACK_BODY_HEIGHT_M
         )

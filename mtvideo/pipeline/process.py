@@ -195,6 +195,8 @@ def build_stages(models, settings, source, camera, fps: float) -> FrameStages:
         tilt_std,
         settings.model.feet,
         settings.model.predictor,
+        float(camera.extra.get("focal_rel_std", 0.0)),
+        float(camera.extra.get("height_rel_std", 0.0)),
     )
     offline = None
     if (settings.tracker.complete_tracks or settings.tracker.interpolate_gap_s > 0) and hasattr(

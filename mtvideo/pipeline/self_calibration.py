@@ -62,6 +62,23 @@ def sample_people(
     return out
 
 
+def fusion_uncertainty(result: Any) -> dict[str, float]:
+    """What a self-calibration's bootstrap spread means for the placing of people, as the
+    camera's ``extra`` keys the trajectory stage reads: the tilt's spread (degrees) and the
+    height's (relative) widen the feet's ground positions; the focal length's (relative) widens
+    the network's, whose distances are proportional to it."""
+
+    def relative(name: str) -> float:
+        value, spread = result.estimate.get(name), result.spread.get(name)
+        return float(spread / value) if value and spread else 0.0
+
+    return {
+        "pose_std_deg": float(result.spread.get("pitch_deg") or 0.0),
+        "height_rel_std": relative("height_m"),
+        "focal_rel_std": relative("focal_px"),
+    }
+
+
 def calibrated_camera(
     settings: ProcessSettings,
     reader: VideoReader,
@@ -82,8 +99,8 @@ def calibrated_camera(
     cached = CachedPoses(source, {k: people for k, (_, people) in sampled.items()})
     if result.ok:
         camera = result.camera(size)
-        # the tilt's uncertainty widens the feet's ground-position uncertainty
-        camera.extra["pose_std_deg"] = float(result.spread.get("pitch_deg") or 0.0)
+        camera.extra.update(fusion_uncertainty(result))
+        info["fusion_uncertainty"] = fusion_uncertainty(result)
         return camera, info, cached
     log.warning(
         "self-calibration: %s; using the default camera (level, %g° field of view, %g m high)",
