@@ -4,6 +4,7 @@ docs/calibration.md.
     python benchmarks/calibration.py [--seed 0] [--n 48]      # simulator table
     python benchmarks/calibration.py --clip --poses FILE        # the example clip (YOLO poses)
     python benchmarks/calibration.py --ratios                   # keypoint heights of the bodies
+    python benchmarks/calibration.py --kitti-ratios             # ... of real OpenPifpaf people
     python benchmarks/calibration.py ... --no-facing            # ablation: no per-person facing
 
 The simulator draws ``--n`` cameras (height 1.5–10 m; pitch 0–35°, below 4 m at most the half
@@ -167,6 +168,61 @@ def ratios(n: int, seed: int) -> None:
         print(f"speed {lo}–{hi} m/s forward offsets {fwd}")
 
 
+def kitti_ratios(path: Path, max_depth_m: float = 30.0, seed: int = 0) -> None:
+    """Where real OpenPifpaf keypoints sit on KITTI's pedestrians (MonoLoco's ``train.json``: the
+    keypoints, the intrinsics they imply and the 3D box, whose ``y`` is its bottom, the ground).
+
+    A keypoint's height above the ground is ``y - (v - cy) z / fy`` at the person's depth ``z``.
+    Printed per part: its median as a fraction of the box height, the same relative to the
+    face's (the mean of nose, eyes and ears: free of how the box height relates to the stature),
+    and that relative height in the simulator's statures, beside the simulator's own ratio;
+    with a 90 % bootstrap interval over the people (a mirrored copy counts with its original)."""
+    import json
+
+    from mtvideo.calibration.observations import KEYPOINT_RATIOS, MIN_CONFIDENCE
+    from mtvideo.model.geometry import intrinsics_from_normalized
+
+    d = json.loads(path.read_text())["train"]
+    X, Y = np.asarray(d["X"], float), np.asarray(d["Y"], float)
+    kps = np.asarray(d["kps"], float).reshape(len(X), 3, 17).transpose(0, 2, 1)
+    parts = {"face": [0, 1, 2, 3, 4], "shoulders": [5, 6], "hips": [11, 12], "ankles": [15, 16]}
+    heights = np.full((len(X), len(parts)), np.nan)
+    for i in range(len(X)):
+        K = intrinsics_from_normalized(X[i], kps[i, :, :2])
+        z, r, psi, box_h = Y[i, 2], Y[i, 3], Y[i, 1], Y[i, 4]
+        if z > max_depth_m:
+            continue
+        y_ground = r * np.cos(psi)
+        for j, idx in enumerate(parts.values()):
+            conf = kps[i, idx, 2]
+            if (conf >= MIN_CONFIDENCE).any():
+                w = np.where(conf >= MIN_CONFIDENCE, conf, 0.0)
+                v = np.average(kps[i, idx, 1], weights=w)
+                heights[i, j] = (y_ground - (v - K[1, 2]) * z / K[1, 1]) / box_h
+    # a mirrored copy (the flipped image, detected again) has its original's label file, depth
+    # and box: one person, one resampling unit
+    key = [f"{n}:{y[2]:.2f}:{y[4]:.2f}" for n, y in zip(d["names"], Y, strict=True)]
+    person = np.unique(key, return_inverse=True)[1]
+    ok = np.isfinite(heights).all(axis=1)
+    sim = {p: float(np.mean([KEYPOINT_RATIOS[k] for k in v])) for p, v in parts.items()}
+    rng = np.random.default_rng(seed)
+    people = np.unique(person[ok])
+    print(f"KITTI train.json: {ok.sum()} instances ({len(people)} people) within {max_depth_m} m "
+          f"with every part seen at confidence >= {MIN_CONFIDENCE}")  # fmt: skip
+    print(f"{'part':10s} {'/ box h':>8s} {'/ face':>8s} {'in statures':>12s} "
+          f"{'90 % interval':>16s} {'simulator':>10s}")  # fmt: skip
+    for j, name in enumerate(parts):
+        rel = heights[ok, j] / heights[ok, 0]
+        in_statures = np.median(rel) * sim["face"]
+        boot = []
+        for _ in range(1000):
+            pick = np.isin(person[ok], rng.choice(people, len(people)))
+            boot.append(np.median(rel[pick]) * sim["face"])
+        lo, hi = np.percentile(boot, [5, 95])
+        print(f"{name:10s} {np.median(heights[ok, j]):8.3f} {np.median(rel):8.3f} "
+              f"{in_statures:12.3f} {f'{lo:.3f}–{hi:.3f}':>16s} {sim[name]:10.3f}")  # fmt: skip
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--n", type=int, default=48)
@@ -175,6 +231,13 @@ def main() -> None:
     ap.add_argument("--clip", action="store_true")
     ap.add_argument("--poses", type=Path, help="poses of the example clip (mtvideo poses -o)")
     ap.add_argument("--ratios", action="store_true")
+    ap.add_argument(
+        "--kitti-ratios",
+        type=Path,
+        nargs="?",
+        const=ROOT.parent / "shared" / "data" / "kitti_pifpaf" / "train.json",
+        help="keypoint heights of real OpenPifpaf people (default: ../shared/data/kitti_pifpaf)",
+    )
     ap.add_argument(
         "--no-facing",
         action="store_true",
@@ -187,6 +250,8 @@ def main() -> None:
         people.USE_FACING = False
     if args.ratios:
         ratios(4000, args.seed)
+    elif args.kitti_ratios:
+        kitti_ratios(args.kitti_ratios)
     elif args.clip:
         if args.poses is None:
             ap.error(
