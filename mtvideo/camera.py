@@ -36,6 +36,33 @@ _FULL_POSE_KEYS = ("R_world_from_cam", "camera_center_world_m")
 _SIMPLE_POSE_KEYS = ("height_m", "pitch_deg", "roll_deg")
 
 
+#: the :attr:`Camera.extra` keys of an estimated camera's spread (see :func:`estimate_spread`)
+SPREAD_KEYS = ("pose_std_deg", "height_rel_std", "focal_rel_std")
+
+
+def estimate_spread(
+    pitch_std_deg: float | None,
+    height_m: float,
+    height_std_m: float | None,
+    focal_px: float,
+    focal_std_px: float | None,
+) -> dict[str, float]:
+    """How uncertain an estimated camera is, as the :attr:`Camera.extra` keys the trajectory
+    stage reads: the tilt's standard deviation (``pose_std_deg``) and the height's relative one
+    (``height_rel_std``) widen the feet's ground positions; the focal length's relative one
+    (``focal_rel_std``) widens the network's, whose distances are proportional to it. Unknown
+    spreads count as 0, as for a measured calibration."""
+
+    def relative(std: float | None, value: float) -> float:
+        return float(std / value) if std and value > 0 else 0.0
+
+    return {
+        "pose_std_deg": float(pitch_std_deg or 0.0),
+        "height_rel_std": relative(height_std_m, height_m),
+        "focal_rel_std": relative(focal_std_px, focal_px),
+    }
+
+
 def check_assumed_camera(hfov_deg: float, height_m: float) -> None:
     """Refuse ``--hfov``/``--height`` values no camera has, as camera files refuse them (the
     height is metres above the ground, so <= 0 would put the camera in or under it)."""
@@ -183,6 +210,7 @@ class Camera:
             image_size=size,
             source=str(path),
             pose_known=True,
+            extra=_file_spread(data, K, C, path),
         )
 
     # -- geometry ---------------------------------------------------------------------------
@@ -325,6 +353,33 @@ def _matrix(data: dict, key: str, shape: tuple | None, path: Path) -> np.ndarray
     if not np.all(np.isfinite(arr)):
         raise InputError(f"key {key!r} holds non-finite numbers", path)
     return arr
+
+
+def _file_spread(data: dict, K: np.ndarray, C: np.ndarray, path: Path) -> dict[str, float]:
+    """The spread of a camera file that ``mtvideo calibrate`` wrote (its ``uncertainty``), so
+    that the file places people as the self-calibration inside ``process`` does; nothing for a
+    file without one (a measured calibration)."""
+    block = data.get("uncertainty")
+    if block is None:
+        return {}
+    if not isinstance(block, dict):
+        raise InputError("key 'uncertainty' must be a JSON object", path)
+    std: dict[str, float | None] = {}
+    for key in ("pitch_deg_std", "height_m_std", "focal_px_std"):
+        value = block.get(key)
+        ok = value is None or (
+            isinstance(value, int | float)
+            and not isinstance(value, bool)
+            and math.isfinite(value)
+            and value >= 0
+        )
+        if not ok:
+            raise InputError(f"key 'uncertainty.{key}' must be a number >= 0, got {value!r}", path)
+        std[key] = None if value is None else float(value)
+    focal = 0.5 * float(K[0, 0] + K[1, 1])
+    return estimate_spread(
+        std["pitch_deg_std"], float(C[2]), std["height_m_std"], focal, std["focal_px_std"]
+    )
 
 
 def _number(data: dict, key: str, path: Path, default: float | None = None) -> float:

@@ -61,6 +61,11 @@ def test_calibrate_from_people_writes_the_camera_and_check_image(crowd_clip, tmp
     data = json.loads(out.read_text())
     assert data["source"].startswith("self-calibrated")
     assert data["uncertainty"]["height_m_std"] > 0
+    # read back, the file's spread places people as the self-calibration inside process does
+    spread = data["uncertainty"]
+    assert cam.extra["pose_std_deg"] == pytest.approx(spread["pitch_deg_std"])
+    assert cam.extra["height_rel_std"] == pytest.approx(spread["height_m_std"] / cam.height_m)
+    assert cam.extra["focal_rel_std"] == pytest.approx(spread["focal_px_std"] / cam.K[0, 0])
     png = tmp_path / "crowd.calibration.png"
     assert png.read_bytes()[:4] == b"\x89PNG"
     # an existing output is kept unless --overwrite

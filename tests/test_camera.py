@@ -85,6 +85,40 @@ def test_bad_camera_files_name_the_key(tmp_path, content, message):
     assert str(path) in str(info.value)
 
 
+def test_an_estimated_camera_file_carries_its_spread(tmp_path, example_camera):
+    """A file that ``mtvideo calibrate`` wrote has an ``uncertainty``: the tilt's, height's and
+    focal length's spread reach the ground fusion; a measured calibration has none."""
+    path = tmp_path / "cam.json"
+    uncertainty = {"pitch_deg_std": 2.0, "height_m_std": 0.5, "focal_px_std": 80.0,
+                   "pitch_deg_68": [14.0, 18.0], "n_people": 9}  # fmt: skip
+    path.write_text(json.dumps({"K": K, "height_m": 5.0, "pitch_deg": 20.0,
+                                "uncertainty": uncertainty}))  # fmt: skip
+    cam = Camera.from_file(path)
+    assert cam.extra == pytest.approx(
+        {"pose_std_deg": 2.0, "height_rel_std": 0.1, "focal_rel_std": 0.1}
+    )
+    assert Camera.from_file(example_camera).extra == {}
+    # a spread that is not known (null) counts as 0
+    uncertainty.update(focal_px_std=None)
+    path.write_text(json.dumps({"K": K, "height_m": 5.0, "uncertainty": uncertainty}))
+    assert Camera.from_file(path).extra["focal_rel_std"] == 0.0
+
+
+@pytest.mark.parametrize(
+    ("uncertainty", "message"),
+    [
+        ("wide", "key 'uncertainty' must be a JSON object"),
+        ({"pitch_deg_std": -1}, "key 'uncertainty.pitch_deg_std' must be a number >= 0"),
+        ({"height_m_std": "big"}, "key 'uncertainty.height_m_std' must be a number >= 0"),
+    ],
+)
+def test_bad_uncertainty_names_the_key(tmp_path, uncertainty, message):
+    path = tmp_path / "cam.json"
+    path.write_text(json.dumps({"K": K, "height_m": 5.0, "uncertainty": uncertainty}))
+    with pytest.raises(InputError, match=message):
+        Camera.from_file(path)
+
+
 def test_camera_file_not_json_or_missing(tmp_path):
     bad = tmp_path / "cam.json"
     bad.write_text("{not json")

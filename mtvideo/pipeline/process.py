@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from mtvideo import __version__
-from mtvideo.camera import Camera
+from mtvideo.camera import SPREAD_KEYS, Camera
 from mtvideo.errors import InputError
 from mtvideo.pipeline.background import ReadAhead, quick_gil_handover
 from mtvideo.pipeline.containers import Trajectories
@@ -176,6 +176,12 @@ def choose_camera(
         probe = AnalysisClock(reader.fps, settings.analysis_fps)
         return calibrated_camera(settings, window, source, probe.take, total)
     return Camera.default(size, cam.hfov_deg, cam.height_m), {}, source
+
+
+def fusion_spread(camera: Camera) -> dict[str, Any]:
+    """The estimated camera's spread that the ground fusion used (none for a measured one)."""
+    spread = {k: camera.extra[k] for k in SPREAD_KEYS if k in camera.extra}
+    return {"fusion_uncertainty": spread} if spread else {}
 
 
 def build_stages(models, settings, source, camera, fps: float) -> FrameStages:
@@ -337,7 +343,7 @@ def summarise(run: Run, outputs: OutputSet) -> dict:
             "source": run.models.mt_source,
             **getattr(run.stages.trajectories.mt, "metadata", {}),
         },
-        "camera": {**run.camera.describe(), **run.camera_info},
+        "camera": {**run.camera.describe(), **run.camera_info, **fusion_spread(run.camera)},
         "analysis": {"fps": clock.fps, "every_frame": clock.every, "frames": counts.analysed},
         "counts": {
             "frames": n,

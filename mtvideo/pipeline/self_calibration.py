@@ -13,7 +13,7 @@ import logging
 import math
 from typing import Any
 
-from mtvideo.camera import Camera
+from mtvideo.camera import Camera, estimate_spread
 from mtvideo.pipeline.pose_sources import PoseSource
 from mtvideo.pipeline.settings import ProcessSettings
 from mtvideo.pose.types import Person
@@ -62,23 +62,6 @@ def sample_people(
     return out
 
 
-def fusion_uncertainty(result: Any) -> dict[str, float]:
-    """What a self-calibration's bootstrap spread means for the placing of people, as the
-    camera's ``extra`` keys the trajectory stage reads: the tilt's spread (degrees) and the
-    height's (relative) widen the feet's ground positions; the focal length's (relative) widens
-    the network's, whose distances are proportional to it."""
-
-    def relative(name: str) -> float:
-        value, spread = result.estimate.get(name), result.spread.get(name)
-        return float(spread / value) if value and spread else 0.0
-
-    return {
-        "pose_std_deg": float(result.spread.get("pitch_deg") or 0.0),
-        "height_rel_std": relative("height_m"),
-        "focal_rel_std": relative("focal_px"),
-    }
-
-
 def calibrated_camera(
     settings: ProcessSettings,
     reader: VideoReader,
@@ -99,8 +82,16 @@ def calibrated_camera(
     cached = CachedPoses(source, {k: people for k, (_, people) in sampled.items()})
     if result.ok:
         camera = result.camera(size)
-        camera.extra.update(fusion_uncertainty(result))
-        info["fusion_uncertainty"] = fusion_uncertainty(result)
+        est, std = result.estimate, result.spread
+        camera.extra.update(
+            estimate_spread(
+                std.get("pitch_deg"),
+                float(est["height_m"]),
+                std.get("height_m"),
+                float(est["focal_px"]),
+                std.get("focal_px"),
+            )
+        )
         return camera, info, cached
     log.warning(
         "self-calibration: %s; using the default camera (level, %g° field of view, %g m high)",
