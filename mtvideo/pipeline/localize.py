@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from mtvideo.camera import Camera
+from mtvideo.camera import SPREAD_KEYS, Camera
 from mtvideo.model.predictor import SIGMA_PER_B
 from mtvideo.pipeline.fusion import DEFAULT_FEET, FeetModel, fuse_ground, ground_position
 from mtvideo.pipeline.history import TrackHistory
@@ -92,10 +92,11 @@ class TrajectoryStage:
 
     Args:
         mt: the MonoTransmotion model (``localize`` and ``predict``).
-        camera: intrinsics for the model; pose for world coordinates and the ground geometry.
+        camera: intrinsics for the model; pose for world coordinates and the ground geometry;
+            an estimated camera's spread (``extra``, :data:`~mtvideo.camera.SPREAD_KEYS`)
+            widens the feet's and the network's positions before they are fused.
         ground_fusion: use the feet's ground position (only with a known camera pose).
         positions: the tracks' ground-position history.
-        pose_std_deg: uncertainty of the camera's tilt (a self-calibration's), in degrees.
     """
 
     def __init__(
@@ -104,11 +105,8 @@ class TrajectoryStage:
         camera: Camera,
         ground_fusion: bool,
         positions: GroundHistory,
-        pose_std_deg: float = 0.0,
         feet: FeetModel = DEFAULT_FEET,
         predictor: str = "mt",
-        focal_rel_std: float = 0.0,
-        height_rel_std: float = 0.0,
     ) -> None:
         self.mt = mt
         self.camera = camera
@@ -118,9 +116,10 @@ class TrajectoryStage:
         self.pred_steps = int(mt.pred_len)
         self.step_s = float(mt.step_s)
         self.positions = positions
-        self.pose_std_deg = pose_std_deg
-        self.focal_rel_std = focal_rel_std
-        self.height_rel_std = height_rel_std
+        spread = {k: float(camera.extra.get(k, 0.0)) for k in SPREAD_KEYS}
+        self.pose_std_deg = spread["pose_std_deg"]
+        self.focal_rel_std = spread["focal_rel_std"]
+        self.height_rel_std = spread["height_rel_std"]
         self.feet = feet
         if predictor == "mt":
             self.predict = mt.predict

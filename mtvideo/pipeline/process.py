@@ -192,17 +192,13 @@ def build_stages(models, settings, source, camera, fps: float) -> FrameStages:
     steps, step_s = mt.obs_len, mt.step_s  # the checkpoint's time base
     history = TrackHistory(fps, gap, forget, steps, step_s)
     positions = GroundHistory(fps, gap, forget, steps, step_s)
-    tilt_std = float(camera.extra.get("pose_std_deg", 0.0))
     trajectories = TrajectoryStage(
         mt,
         camera,
         settings.model.ground_fusion,
         positions,
-        tilt_std,
         settings.model.feet,
         settings.model.predictor,
-        float(camera.extra.get("focal_rel_std", 0.0)),
-        float(camera.extra.get("height_rel_std", 0.0)),
     )
     offline = None
     if (settings.tracker.complete_tracks or settings.tracker.interpolate_gap_s > 0) and hasattr(
