@@ -211,13 +211,14 @@ def kitti_ratios(path: Path, max_depth_m: float = 30.0, seed: int = 0) -> None:
           f"with every part seen at confidence >= {MIN_CONFIDENCE}")  # fmt: skip
     print(f"{'part':10s} {'/ box h':>8s} {'/ face':>8s} {'in statures':>12s} "
           f"{'90 % interval':>16s} {'simulator':>10s}")  # fmt: skip
+    rows_of = [np.flatnonzero(person[ok] == p) for p in people]
+    draws = [np.concatenate([rows_of[i] for i in rng.integers(len(people), size=len(people))])
+             for _ in range(1000)]  # fmt: skip
     for j, name in enumerate(parts):
         rel = heights[ok, j] / heights[ok, 0]
         in_statures = np.median(rel) * sim["face"]
-        boot = []
-        for _ in range(1000):
-            pick = np.isin(person[ok], rng.choice(people, len(people)))
-            boot.append(np.median(rel[pick]) * sim["face"])
+        # each person drawn with replacement, all their rows counted as often as drawn
+        boot = [np.median(rel[rows]) * sim["face"] for rows in draws]
         lo, hi = np.percentile(boot, [5, 95])
         print(f"{name:10s} {np.median(heights[ok, j]):8.3f} {np.median(rel):8.3f} "
               f"{in_statures:12.3f} {f'{lo:.3f}–{hi:.3f}':>16s} {sim[name]:10.3f}")  # fmt: skip
