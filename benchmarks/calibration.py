@@ -5,13 +5,17 @@ docs/calibration.md.
     python benchmarks/calibration.py --clip --poses FILE        # the example clip (YOLO poses)
     python benchmarks/calibration.py --ratios                   # keypoint heights of the bodies
     python benchmarks/calibration.py --kitti-ratios             # ... of real OpenPifpaf people
+    python benchmarks/calibration.py --lenses                   # ... through barrel lenses
     python benchmarks/calibration.py ... --no-facing            # ablation: no per-person facing
+    python benchmarks/calibration.py ... --no-lens              # ablation: a pinhole fit
 
 The simulator draws ``--n`` cameras (height 1.5–10 m; pitch 0–35°, below 4 m at most the half
 vertical FOV so that whole adults are in view; horizontal FOV 30–90°; roll −5…5°; 1280×720) with
 crowds of 5–40 people (15 % children) walking for 40 frames at 2 fps, the detector noise model on
 their keypoints; it prints each case (H50: the crowd's true median stature) and the error
-quantiles by pitch and by crowd size.
+quantiles by pitch and by crowd size. ``--lenses`` puts a barrel lens on every camera (radial
+``k1`` drawn from −0.3 to 0, from a generator of its own: the same cameras and crowds otherwise)
+and adds the error of the fitted ``k1``.
 ``--clip --poses FILE`` runs ``self_calibrate`` on the poses of ``examples/campus_walk.mp4`` (as
 ``mtvideo poses`` writes them) and compares with ``examples/campus_walk.camera.json``.
 """
@@ -48,11 +52,13 @@ def errors(result, camera, width: int) -> dict[str, float]:
     return out
 
 
-def simulator_table(n: int, seed: int, bootstrap: int) -> list[dict]:
+def simulator_table(n: int, seed: int, bootstrap: int, lenses: bool = False) -> list[dict]:
     rng = np.random.default_rng(seed)
+    lens_rng = np.random.default_rng(seed + 1000)
     rows = []
-    print(f"{'h m':>5} {'pitch':>5} {'roll':>5} {'hfov':>5} {'ppl':>4} | {'ok':>3} "
-          f"{'hfov %':>7} {'h %':>6} {'pitch':>6} {'roll':>6} {'H50':>5}  s  reason")  # fmt: skip
+    print(f"{'h m':>5} {'pitch':>5} {'roll':>5} {'hfov':>5} {'ppl':>4} {'k1':>6} | {'ok':>3} "
+          f"{'hfov %':>7} {'h %':>6} {'pitch':>6} {'roll':>6} {'k1':>6} {'H50':>5}  s  "
+          "reason")  # fmt: skip
     for _ in range(n):
         h = float(rng.uniform(1.5, 10.0))
         hfov = float(rng.uniform(30.0, 90.0))
@@ -62,30 +68,32 @@ def simulator_table(n: int, seed: int, bootstrap: int) -> list[dict]:
         pitch = float(rng.uniform(0.0, 35.0 if h >= 4.0 else min(35.0, vhalf)))
         roll = float(rng.choice([-5.0, 0.0, 2.0, 5.0]))
         people = int(rng.choice([5, 10, 20, 40]))
-        crowd = simulated_crowd(rng, h, pitch, roll, hfov, n_people=people)
+        k1 = float(lens_rng.uniform(-0.3, 0.0)) if lenses else 0.0
+        crowd = simulated_crowd(rng, h, pitch, roll, hfov, n_people=people, k1=k1)
         t0 = time.perf_counter()
         res = self_calibrate(crowd.frames, crowd.image_size, bootstrap=bootstrap)
         dt = time.perf_counter() - t0
         row = {"height": h, "pitch": pitch, "roll": roll, "hfov": hfov, "people": people,
-               "stature": float(np.median(crowd.statures)), "ok": res.ok, "seconds": dt,
-               "reason": res.reason}  # fmt: skip
+               "k1": k1, "stature": float(np.median(crowd.statures)), "ok": res.ok,
+               "seconds": dt, "reason": res.reason}  # fmt: skip
         if res.estimate:
             row.update(errors(res, crowd.camera, crowd.image_size[0]))
+            row["k1_err"] = float(res.estimate.get("k1") or 0.0) - k1
         rows.append(row)
-        print(f"{h:5.1f} {pitch:5.1f} {roll:5.1f} {hfov:5.0f} {people:4d} | "
+        print(f"{h:5.1f} {pitch:5.1f} {roll:5.1f} {hfov:5.0f} {people:4d} {k1:6.2f} | "
               f"{'yes' if res.ok else 'no':>3} {row.get('hfov_%', math.nan):7.1f} "
               f"{row.get('height_%', math.nan):6.1f} {row.get('pitch_err', math.nan):6.2f} "
-              f"{row.get('roll_err', math.nan):6.2f} {row['stature']:5.2f} {dt:3.0f}  "
-              f"{'' if res.ok else res.reason[:60]}")  # fmt: skip
+              f"{row.get('roll_err', math.nan):6.2f} {row.get('k1_err', math.nan):6.2f} "
+              f"{row['stature']:5.2f} {dt:3.0f}  {'' if res.ok else res.reason[:60]}")  # fmt: skip
     return rows
 
 
 def summary(rows: list[dict]) -> None:
     print(
         "\n| cameras | cases | calibrated | |hfov err| % median / 90 % | |height err| % | "
-        "|pitch err| ° | |roll err| ° |"
+        "|pitch err| ° | |roll err| ° | |k1 err| |"
     )
-    print("|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|")
     groups = [
         (f"pitch {lo:g}–{hi:.0f}°", [r for r in rows if lo <= r["pitch"] < hi])
         for lo, hi in ((0, 5), (5, 15), (15, 25), (25, 35.1))
@@ -97,18 +105,19 @@ def summary(rows: list[dict]) -> None:
         )
         for a, b in ((5, 10), (20, 40))
     ]
+    groups.append(("all pitch ≥ 5°", [r for r in rows if r["pitch"] >= 5]))
     for label, sel in groups:
         ok = [r for r in sel if r["ok"]]
 
-        def q(key: str, ok: list[dict] = ok) -> str:
+        def q(key: str, digits: int = 1, ok: list[dict] = ok) -> str:
             v = np.abs([r[key] for r in ok if np.isfinite(r.get(key, math.nan))])
             if not len(v):
                 return "–"
-            return f"{np.median(v):.1f} / {np.percentile(v, 90):.1f}"
+            return f"{np.median(v):.{digits}f} / {np.percentile(v, 90):.{digits}f}"
 
         print(
             f"| {label} | {len(sel)} | {len(ok)} | {q('hfov_%')} | {q('height_%')} | "
-            f"{q('pitch_err')} | {q('roll_err')} |"
+            f"{q('pitch_err')} | {q('roll_err')} | {q('k1_err', 2)} |"
         )
 
 
@@ -132,6 +141,7 @@ def clip(poses: Path, bootstrap: int) -> None:
               f"± {d['hfov_deg_std']}  height {est['height_m']:.3f} ± {d['height_m_std']} m  "
               f"pitch {est['pitch_deg']:.2f} ± {d['pitch_deg_std']}°  "
               f"roll {est['roll_deg']:.2f} ± {d['roll_deg_std']}°  "
+              f"k1 {est.get('k1') or 0.0:.3f} ± {d['k1_std']}  "
               f"({d['n_people']} people, {d['n_observations']} observations)")  # fmt: skip
         if fov_e is not None:
             print(
@@ -239,6 +249,10 @@ def main() -> None:
         const=ROOT.parent / "shared" / "data" / "kitti_pifpaf" / "train.json",
         help="keypoint heights of real OpenPifpaf people (default: ../shared/data/kitti_pifpaf)",
     )
+    ap.add_argument("--lenses", action="store_true", help="a barrel lens on every simulated camera")
+    ap.add_argument(
+        "--no-lens", action="store_true", help="ablation: fit a pinhole (no lens distortion)"
+    )
     ap.add_argument(
         "--no-facing",
         action="store_true",
@@ -249,6 +263,10 @@ def main() -> None:
         from mtvideo.calibration import people
 
         people.USE_FACING = False
+    if args.no_lens:
+        from mtvideo.calibration import people
+
+        people.FIT_LENS = False
     if args.ratios:
         ratios(4000, args.seed)
     elif args.kitti_ratios:
@@ -260,7 +278,7 @@ def main() -> None:
             )
         clip(args.poses, args.bootstrap)
     else:
-        summary(simulator_table(args.n, args.seed, args.bootstrap))
+        summary(simulator_table(args.n, args.seed, args.bootstrap, args.lenses))
 
 
 if __name__ == "__main__":

@@ -43,6 +43,37 @@ def test_simulated_cameras_within_tolerance(height, pitch, roll, hfov, seed):
     err = _errors(res, crowd.camera, crowd.image_size[0])
     for key, tol in TOL.items():
         assert abs(err[key]) <= tol, (key, err)
+    assert abs(res.estimate["k1"]) < 0.1  # a pinhole is not read as a strong lens
+
+
+#: Wide cameras with barrel lenses (surveillance), as (height, pitch, roll, hfov, k1, seed).
+LENSES = [(9.5, 25.0, 0.0, 85.0, -0.25, 11), (8.0, 20.0, 2.0, 80.0, -0.25, 12),
+          (6.0, 18.0, -5.0, 75.0, -0.2, 13), (5.0, 25.0, 0.0, 90.0, -0.3, 14)]  # fmt: skip
+
+
+def test_barrel_lens_is_fitted(monkeypatch):
+    """A barrel lens pulls the people near the edges inwards and shortens them, which a pinhole
+    fit reads as a higher camera; the fitted lens finds k1 and halves the height error."""
+    from mtvideo.calibration import people
+
+    height_err = {True: [], False: []}
+    for height, pitch, roll, hfov, k1, seed in LENSES:
+        for fit_lens in (True, False):
+            monkeypatch.setattr(people, "FIT_LENS", fit_lens)
+            crowd = simulated_crowd(
+                np.random.default_rng(seed), height, pitch, roll, hfov, n_people=30, k1=k1
+            )
+            res = self_calibrate(crowd.frames, crowd.image_size, bootstrap=0)
+            assert res.ok, res.reason
+            err = _errors(res, crowd.camera, crowd.image_size[0])
+            height_err[fit_lens].append(abs(err["height"]))
+            if fit_lens:
+                for key, tol in TOL.items():
+                    assert abs(err[key]) <= tol, (key, err)
+                # about the 90th percentile of |k1 err| in docs/calibration.md (--lenses)
+                assert res.estimate["k1"] == pytest.approx(k1, abs=0.15)
+                assert res.camera().dist[0] == res.estimate["k1"]
+    assert np.mean(height_err[True]) < 0.7 * np.mean(height_err[False]), height_err
 
 
 def test_level_camera_reports_the_focal_unknown():
@@ -85,10 +116,14 @@ def test_camera_file_round_trips(tmp_path):
     np.testing.assert_allclose(cam.K, mine.K, rtol=1e-6)
     np.testing.assert_allclose(cam.R_world_from_cam, mine.R_world_from_cam, atol=1e-5)
     np.testing.assert_allclose(cam.center_world, mine.center_world, atol=1e-4)
+    assert (cam.dist is None) == (mine.dist is None)
+    if mine.dist is not None:  # the fitted lens travels with the file
+        np.testing.assert_allclose(cam.dist, mine.dist, atol=1e-5)
+        assert mine.dist[0] == pytest.approx(res.estimate["k1"], abs=1e-9)
     assert mine.pose_known and mine.source.startswith("self-calibrated")
     d = res.describe()
     json.dumps(d)  # JSON-able
-    for key in ("hfov_deg", "focal_px", "height_m", "pitch_deg", "roll_deg"):
+    for key in ("hfov_deg", "focal_px", "height_m", "pitch_deg", "roll_deg", "k1"):
         assert d[f"{key}_std"] is not None and d[f"{key}_std"] > 0
         lo, hi = d[f"{key}_68"]
         assert lo <= hi

@@ -18,6 +18,8 @@
    their walking direction (``PART_OFFSETS``), and gives each person who stands a facing
    direction of their own (``FACE_SD``): their head sits in front of the body axis the same way
    in every frame, which unmodelled turns the verticals of a crowd with a few people standing.
+   Both passes fit the lens's radial distortion too (``FIT_LENS``, one coefficient with a prior
+   on a pinhole): the principal point stays at the image centre.
 """
 
 from __future__ import annotations
@@ -51,6 +53,7 @@ class Fit:
     stature: np.ndarray  # (n_tracks,) metres
     inlier: np.ndarray  # (N,) bool: observation agrees with the fit
     rms_px: float  # RMS reprojection error of the inliers' points
+    k1: float = 0.0  # the lens's radial distortion (OpenCV's first coefficient)
 
     @property
     def x0(self) -> np.ndarray:
@@ -194,6 +197,17 @@ USE_FACING = True
 #: Prior spread (statures, per horizontal component) of a standing person's head offset: the
 #: standing offset of the head (``PART_OFFSETS``) along a direction nobody knows.
 FACE_SD = PART_OFFSETS[0][0]
+#: Whether the refinement fits the lens's radial distortion (one coefficient, OpenCV's ``k1``):
+#: a barrel lens pulls the people near the edges inwards and shortens them, which a pinhole fit
+#: reads as a wrong focal length and tilt. The prior is centred on a pinhole with the spread of
+#: ordinary lenses (wide surveillance lenses reach ``k1`` −0.3).
+FIT_LENS = True
+K1_PRIOR_SD = 0.1
+#: Largest k1 fitted: ordinary lenses are barrel (k1 < 0) or nearly pinhole; what a positive k1
+#: would absorb on the simulator's pinholes is model error, not a lens.
+K1_MAX = 0.0
+#: The fitted lens stays monotonic out to the image corners: ``1 + 3·k1·r²`` above this there.
+_LENS_MONOTONIC = 0.25
 #: Below this speed (m/s) the walking direction is unknown and no offset is modelled.
 _MIN_SPEED = 0.3
 
@@ -255,10 +269,31 @@ class _Problem:
         # a person who stands faces a way of their own: the standing offsets (``a``) along an
         # unknown direction, one per person (``facing``)
         self.face_gain = offsets[self.part, 0] / offsets[HEAD, 0] * (sp <= 0)
+        self.n_lens = 1 if FIT_LENS else 0
+        # normalised radius² of the image corner at focal f is r2_corner_px / f²
+        self.r2_corner_px = self.cx**2 + self.cy**2
 
     def unpack(self, x: np.ndarray):
         n, t = self.n, self.t
         return x[:4], x[4 : 4 + n], x[4 + n : 4 + 2 * n], x[4 + 2 * n : 4 + 2 * n + t]
+
+    @property
+    def _lens_col(self) -> int:
+        return 4 + 2 * self.n + self.t + self.n_face
+
+    def k1(self, x: np.ndarray) -> float:
+        """The lens's radial distortion (0 without ``FIT_LENS``)."""
+        return float(x[self._lens_col]) if self.n_lens else 0.0
+
+    def bounds(self, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Free parameters, except the lens: barrel or none (``K1_MAX``), and not folding back
+        before the image corner (at the starting focal length)."""
+        lo, hi = np.full(len(x0), -np.inf), np.full(len(x0), np.inf)
+        if self.n_lens:
+            r2 = self.r2_corner_px / math.exp(2 * x0[0])
+            lo[self._lens_col] = -(1 - _LENS_MONOTONIC) / (3 * r2)
+            hi[self._lens_col] = K1_MAX
+        return lo, hi
 
     def face(self, x: np.ndarray) -> np.ndarray:
         """(T, 2) each person's standing head offset, statures (zeros without ``facing``)."""
@@ -279,21 +314,27 @@ class _Problem:
         P[:, :2] += offset * H[:, None]
         cam = P @ R
         z = np.maximum(cam[:, 2], 0.05)
-        return np.c_[f * cam[:, 0] / z + self.cx, f * cam[:, 1] / z + self.cy]
+        xn, yn = cam[:, 0] / z, cam[:, 1] / z
+        if self.n_lens:
+            gain = 1.0 + self.k1(x) * (xn**2 + yn**2)
+            xn, yn = xn * gain, yn * gain
+        return np.c_[f * xn + self.cx, f * yn + self.cy]
 
     def residuals(self, x: np.ndarray) -> np.ndarray:
         r = (self.project(x) - self.uv) / self.sigma[:, None]
         prior = (self.unpack(x)[3] - self.log_prior) / self.log_sd
         face = self.face(x).ravel()[: self.n_face] / FACE_SD
-        return np.concatenate([r.ravel(), prior, face])
+        lens = np.array([self.k1(x) / K1_PRIOR_SD])[: self.n_lens]
+        return np.concatenate([r.ravel(), prior, face, lens])
 
-    def x_extra(self) -> np.ndarray:
-        """Starting values of the facing parameters (facing the camera's way: no offset)."""
-        return np.zeros(self.n_face)
+    def x_extra(self, k1: float = 0.0) -> np.ndarray:
+        """Starting values of the facing parameters (facing the camera's way: no offset) and
+        of the lens."""
+        return np.r_[np.zeros(self.n_face), np.full(self.n_lens, k1)]
 
     def sparsity(self) -> lil_matrix:
-        m = 2 * len(self.obs_i) + self.t + self.n_face
-        A = lil_matrix((m, 4 + 2 * self.n + self.t + self.n_face), dtype=np.int8)
+        m = 2 * len(self.obs_i) + self.t + self.n_face + self.n_lens
+        A = lil_matrix((m, 4 + 2 * self.n + self.t + self.n_face + self.n_lens), dtype=np.int8)
         rows = np.arange(2 * len(self.obs_i))
         oi = np.repeat(self.obs_i, 2)
         tr = np.repeat(self.track, 2)
@@ -310,6 +351,9 @@ class _Problem:
                 A[rows, col + 2 * tr + c] = 1
             face_rows = prior_rows[-1] + 1 + np.arange(self.n_face)
             A[face_rows, col + np.arange(self.n_face)] = 1
+        if self.n_lens:
+            A[rows, self._lens_col] = 1
+            A[m - 1, self._lens_col] = 1
         return A
 
 
@@ -323,15 +367,21 @@ def refine(
     max_nfev: int | None = None,
     loss: str = "soft_l1",
     facing: bool = False,
+    k1: float = 0.0,
 ) -> Fit:
     """Robust bundle adjustment of the camera, ground points and statures (see the module);
     ``motion`` (heading, speed) of each observation adds the walking offsets of the parts,
-    ``facing`` a standing head offset of each person (for the observations without motion)."""
+    ``facing`` a standing head offset of each person (for the observations without motion);
+    ``k1`` starts the lens."""
     heading, speed = motion if motion is not None else (None, None)
     prob = _Problem(obs, image_size, stature_m, stature_sd, heading, speed, facing)
+    start = np.r_[x0, prob.x_extra(k1)]
+    lo, hi = prob.bounds(start)
+    start = np.clip(start, lo + 1e-6, hi - 1e-6)  # a lens started beyond this focal's fold
     sol = least_squares(
         prob.residuals,
-        np.r_[x0, prob.x_extra()],
+        start,
+        bounds=(lo, hi),
         jac_sparsity=prob.sparsity(),
         loss=loss,
         f_scale=_FSCALE,
@@ -359,6 +409,7 @@ def refine(
         stature=np.exp(logH),
         inlier=inlier,
         rms_px=rms,
+        k1=prob.k1(sol.x),
     )
 
 
@@ -393,6 +444,7 @@ def rescale_to_prior(fit: Fit, stature_m: float, stature_sd: float, c: float = 4
         stature=fit.stature * k,
         inlier=fit.inlier,
         rms_px=fit.rms_px,
+        k1=fit.k1,
     )
 
 
@@ -432,6 +484,7 @@ def fit_people(
         motion,
         loss=FINAL_LOSS,
         facing=USE_FACING,
+        k1=first.k1,
     )
     return rescale_to_prior(fit, stature_m, stature_sd), obs, motion
 

@@ -18,7 +18,7 @@ STATURE_SD_M = 0.09
 #: children): a systematic error of the camera height that no bootstrap over people sees.
 STATURE_MEAN_SD_M = 0.03
 
-QUANTITIES = ("hfov_deg", "focal_px", "height_m", "pitch_deg", "roll_deg")
+QUANTITIES = ("hfov_deg", "focal_px", "height_m", "pitch_deg", "roll_deg", "k1")
 
 
 @dataclass(frozen=True)
@@ -57,7 +57,8 @@ class SelfCalibration:
         return (
             f"self-calibrated ({self.n_people} people, {self.n_observations} observations, "
             f"hfov {e['hfov_deg']:.1f}°, height {e['height_m']:.2f} m, "
-            f"pitch {e['pitch_deg']:.1f}°, roll {e['roll_deg']:.1f}°)"
+            f"pitch {e['pitch_deg']:.1f}°, roll {e['roll_deg']:.1f}°"
+            + (f", lens k1 {e['k1']:.2f})" if e.get("k1") else ")")
         )
 
     def camera(self, image_size: tuple[int, int] | None = None, hfov_deg: float | None = None):
@@ -89,11 +90,17 @@ class SelfCalibration:
             K=cam.K,
             R_world_from_cam=cam.R_world_from_cam,
             center_world=cam.center_world,
+            dist=self.dist(),
             image_size=cam.image_size,
             source=cam.source,
             pose_known=True,
             extra={"uncertainty": self.uncertainty()},
         )
+
+    def dist(self) -> np.ndarray | None:
+        """The lens as OpenCV distortion coefficients (radial ``k1`` only), None for a pinhole."""
+        k1 = self.estimate.get("k1")
+        return None if not k1 else np.array([float(k1), 0.0, 0.0, 0.0, 0.0])
 
     def uncertainty(self) -> dict[str, Any]:
         """Standard deviations and 16–84 % intervals of each estimated quantity."""
@@ -142,6 +149,7 @@ class SelfCalibration:
         return {
             "image_size": list(self.image_size),
             "K": np.round(cam.K, 4).tolist(),
+            **({} if cam.dist is None else {"dist": np.round(cam.dist, 5).tolist()}),
             "height_m": round(float(e["height_m"]), 4),
             "pitch_deg": round(float(e["pitch_deg"]), 4),
             "roll_deg": round(float(e["roll_deg"]), 4),
@@ -156,14 +164,17 @@ class SelfCalibration:
         }
 
 
-def quantities(focal_px: float, height_m: float, pitch_rad: float, roll_rad: float, width: int):
-    """The reported quantities of one fit."""
+def quantities(
+    focal_px: float, height_m: float, pitch_rad: float, roll_rad: float, width: int, k1: float = 0.0
+) -> dict[str, float]:
+    """The reported quantities of one fit (``k1``: the lens's radial distortion)."""
     return {
         "hfov_deg": hfov_from_focal(focal_px, width),
         "focal_px": focal_px,
         "height_m": height_m,
         "pitch_deg": math.degrees(pitch_rad),
         "roll_deg": math.degrees(roll_rad),
+        "k1": k1,
     }
 
 

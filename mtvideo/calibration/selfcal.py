@@ -93,9 +93,9 @@ def self_calibrate(
             f"of the camera (need {min_people})"
         )
         return _too_few(reason, used, n_static, base)
-    est = quantities(fit.focal_px, fit.height_m, fit.pitch_rad, fit.roll_rad, width)
+    est = quantities(fit.focal_px, fit.height_m, fit.pitch_rad, fit.roll_rad, width, fit.k1)
     reps = [
-        quantities(r.focal_px, r.height_m, r.pitch_rad, r.roll_rad, width)
+        quantities(r.focal_px, r.height_m, r.pitch_rad, r.roll_rad, width, r.k1)
         for r in _bootstrap(used, size, fit, motion, stature_m, stature_sd_m, bootstrap, rng)
     ]
     spread, interval = _summaries(est, reps)
@@ -209,6 +209,7 @@ def _bootstrap(
             sub_motion,
             max_nfev=60,
             facing=people.USE_FACING,
+            k1=fit.k1,
         )
         out.append(rescale_to_prior(rep, stature_m, stature_sd_m))
     return out

@@ -42,8 +42,10 @@ def simulated_crowd(
     image_size: tuple[int, int] = (1280, 720),
     child_fraction: float = 0.15,
     noise: NoiseModel | None = None,
+    k1: float = 0.0,
 ) -> Crowd:
-    """``n_people`` walkers seen by a static camera looking along +Y (the self frame)."""
+    """``n_people`` walkers seen by a static camera looking along +Y (the self frame), through
+    a lens with radial distortion ``k1`` (OpenCV's first coefficient; 0: a pinhole)."""
     w, h = image_size
     f = focal_from_hfov(hfov_deg, w)
     K = np.array([[f, 0, w / 2], [0, f, h / 2], [0, 0, 1.0]])
@@ -75,6 +77,10 @@ def simulated_crowd(
         kps_all.append(arrays["keypoints"][keep])
         heights.append(arrays["box_size"][keep, 0])
     kps = np.concatenate(kps_all)[:n_people]
+    if k1:
+        centre = np.array([w / 2, h / 2])
+        xy = (kps[..., :2] - centre) / f
+        kps[..., :2] = centre + f * xy * (1.0 + k1 * np.sum(xy**2, axis=-1, keepdims=True))
     statures = np.concatenate(heights)[:n_people]
     out: list[tuple[float, list[Person]]] = []
     for t in range(frames):
@@ -91,6 +97,7 @@ def simulated_crowd(
         K=K,
         R_world_from_cam=R,
         center_world=np.array([0.0, 0.0, height_m]),
+        dist=np.array([k1, 0.0, 0.0, 0.0, 0.0]) if k1 else None,
         image_size=(w, h),
         source="simulated",
     )

@@ -212,6 +212,7 @@ def _people_table(result):
         ("height_m", "height (m)", 2),
         ("pitch_deg", "pitch down (°)", 1),
         ("roll_deg", "roll (°)", 1),
+        ("k1", "lens k1 (radial distortion)", 3),
     ):
         value, std = _fmt(d.get(key), d.get(f"{key}_std"), digits)
         iv = d.get(f"{key}_68")
