@@ -149,6 +149,34 @@ def test_self_calibrated_run_is_scored_in_the_camera_centred_frame(tmp_path, gt_
     assert r["warning"] is None
 
 
+def test_self_frame_follows_the_run_cameras_principal_point(tmp_path, gt_path, camera_path):
+    """A self-calibrated camera takes the image centre for its principal point, so its Y axis is
+    the true camera's ray through the image centre (this camera's principal point is 60 px to
+    the left: 3° of heading), and the score puts the ground truth in that frame."""
+    from mtvideo.calibration.geometry import intrinsics
+
+    truth = Camera.from_file(camera_path)
+    centre = (384.0, 288.0)
+    (ground,), _ = truth.ground_point(np.array([centre]))
+    x, y = to_self_frame(truth, ground[None, :2], centre)[0]
+    assert x == pytest.approx(0.0, abs=1e-6) and y > 10.0  # on the Y axis, in front
+    x_axis, _ = to_self_frame(truth, ground[None, :2])[0]
+    assert abs(math.degrees(math.atan2(x_axis, y))) == pytest.approx(3.0, abs=0.3)
+
+    gt = read_gt3d(gt_path)
+    to_self = lambda xy: to_self_frame(truth, xy, centre)  # noqa: E731
+    csv_path = tmp_path / "self.tracks.csv"
+    write_tool_csv(csv_path, gt, bev=to_self(gt.xy), frame_fn=to_self)
+    own = Camera(K=intrinsics(1190.0, (768, 576)), R_world_from_cam=np.eye(3)[[0, 2, 1]],
+                 center_world=np.array([0, 0, 7.07]), image_size=(768, 576),
+                 source="self-calibrated (test)")  # fmt: skip
+    summary = {"input": {"fps_used": FPS}, "counts": {"frames": 152}, "camera": own.describe()}
+    (tmp_path / "self.summary.json").write_text(json.dumps(summary))
+    r = run(csv_path, gt_path, "--camera-truth", camera_path)
+    assert r["bev_error_m"]["p90"] == pytest.approx(0.0, abs=1e-6)
+    assert r["bev_error_optical_axis_m"]["median"] > 0.8  # 3° at 14–38 m
+
+
 def test_bad_inputs_are_one_line_errors(tmp_path, gt_path):
     bad = tmp_path / "bad.tracks.csv"
     bad.write_text("frame,track_id\n0,1\n")

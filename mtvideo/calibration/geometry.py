@@ -54,10 +54,23 @@ def simple_pose_of(camera: Camera) -> tuple[float, float, float]:
     return float(camera.center_world[2]), math.degrees(pitch), math.degrees(roll)
 
 
-def to_self_frame(camera: Camera, xy_world: np.ndarray) -> np.ndarray:
-    """World ground points (..., 2) of ``camera``'s world frame → the self-calibrated frame."""
+def to_self_frame(
+    camera: Camera, xy_world: np.ndarray, axis_px: tuple[float, float] | None = None
+) -> np.ndarray:
+    """World ground points (..., 2) of ``camera``'s world frame → the self-calibrated frame.
+
+    Y is along ``camera``'s optical axis, or with ``axis_px`` along its ray through that pixel:
+    a self-calibrated camera takes the image centre for its principal point, so its optical axis
+    is the true camera's ray through the image centre, not the true optical axis.
+    """
     xy = np.asarray(xy_world, dtype=np.float64)
-    rot = _yaw_matrix(_yaw_of(np.asarray(camera.R_world_from_cam, dtype=np.float64)))[:2, :2]
+    R = np.asarray(camera.R_world_from_cam, dtype=np.float64)
+    if axis_px is None:
+        yaw = _yaw_of(R)
+    else:
+        ray = camera.pixel_ray_world(np.asarray([axis_px], dtype=np.float64))[0]
+        yaw = math.atan2(-ray[0], ray[1])
+    rot = _yaw_matrix(yaw)[:2, :2]
     return (xy - np.asarray(camera.center_world[:2], dtype=np.float64)) @ rot
 
 

@@ -32,6 +32,12 @@ def trajectory_tables(res: dict) -> list[Table]:
     main.add_row(
         "BEV error median / mean / p90 (m)", f"{_f(b['median'])} / {_f(b['mean'])} / {_f(b['p90'])}"
     )
+    ax = res.get("bev_error_optical_axis_m")
+    if ax is not None:
+        main.add_row(
+            "  with Y along the true optical axis instead",
+            f"{_f(ax['median'])} / {_f(ax['mean'])} / {_f(ax['p90'])}",
+        )
     d = res["distance_error"]
     if d is None:
         main.add_row("camera → person distance error", "– (no camera: pass --camera-truth)")

@@ -89,23 +89,17 @@ def analysed_frames(tracks: ToolTracks, frames: Frames) -> np.ndarray | None:
     return clip[[clock.take((f - frames.first) / frames.fps) for f in clip]]
 
 
-def to_self_frame(camera: Camera, xy_world: np.ndarray) -> np.ndarray:
+def to_self_frame(
+    camera: Camera, xy_world: np.ndarray, axis_px: tuple[float, float] | None = None
+) -> np.ndarray:
     """World XY → the camera-centred frame of a self-calibrated run (origin at the camera's foot
-    point, Y along the optical axis projected on the ground, X to the right)."""
-    try:  # the calibration package's own transform, once it exists
-        from mtvideo.calibration.geometry import to_self_frame as shared
-    except ImportError:
-        shared = None
-    if shared is not None:
-        return np.asarray(shared(camera, xy_world))
-    fwd = camera.R_world_from_cam[:2, 2]
-    norm = np.linalg.norm(fwd)
-    if norm < 1e-9:
+    point, Y along the optical axis, or the ray through ``axis_px``, projected on the ground, X
+    to the right)."""
+    from mtvideo.calibration.geometry import to_self_frame as shared
+
+    if np.linalg.norm(np.asarray(camera.R_world_from_cam)[:2, 2]) < 1e-9:
         raise InputError("the true camera looks straight down: no ground direction for Y")
-    fwd = fwd / norm
-    right = np.array([fwd[1], -fwd[0]])
-    d = np.asarray(xy_world, np.float64) - camera.center_world[:2]
-    return np.stack([d @ right, d @ fwd], axis=-1)
+    return np.asarray(shared(camera, xy_world, axis_px))
 
 
 def same_pose(a: Camera, b: Camera) -> bool:
@@ -236,7 +230,10 @@ def evaluate_trajectories(
             f"(GT frame = clip frame + 1 + start frame {frames.start_frame}); check --start-frame"
         )
     gt = GroundTruth3D(gt.frames[keep], gt.ids[keep], gt.boxes[keep], gt.xy[keep])
-    gt_xy_tool = to_self_frame(camera_truth, gt.xy) if self_frame else gt.xy
+    # the run's Y axis is its camera's ray through its own principal point (the image centre for
+    # a self-calibrated camera), which the true camera places in the world
+    axis_px = (float(tool_cam.K[0, 2]), float(tool_cam.K[1, 2])) if self_frame else None
+    gt_xy_tool = to_self_frame(camera_truth, gt.xy, axis_px) if self_frame else gt.xy
     gt_boxes = gt.boxes.copy()
     gt_boxes[:, 2:] += gt_boxes[:, :2]
     tool_gt_frames = tracks.frames + 1 + frames.start_frame
@@ -253,7 +250,12 @@ def evaluate_trajectories(
             "gt_people": len(np.unique(gt.ids)),
             "tool_rows": len(tracks),
         },
-        "bev_frame": "camera-centred (GT moved by the true pose)" if self_frame else "GT world",
+        "bev_frame": (
+            "camera-centred (GT moved by the true pose, Y along its ray through the run's "
+            "principal point)"
+            if self_frame
+            else "GT world"
+        ),
         "warning": warning,
         "match_iou": MATCH_IOU,
         "matched_rows": int(m.sum()),
@@ -264,6 +266,10 @@ def evaluate_trajectories(
     err = np.full(len(tracks), np.nan)
     err[m] = np.linalg.norm(bev[m] - gt_xy_tool[match[m]], axis=1)
     out["bev_error_m"] = _stats(err[m])
+    out["bev_error_optical_axis_m"] = None
+    if self_frame:  # the same with Y along the true optical axis instead
+        gt_axis = to_self_frame(camera_truth, gt.xy)
+        out["bev_error_optical_axis_m"] = _stats(np.linalg.norm(bev[m] - gt_axis[match[m]], axis=1))
 
     sigma = tracks["loc_sigma_m"]
     dist_err = np.full(len(tracks), np.nan)
