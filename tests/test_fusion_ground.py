@@ -114,6 +114,19 @@ def test_fuse_ground_widens_the_network_by_the_focal_uncertainty():
     np.testing.assert_array_equal(same_b, plain_b)
 
 
+def test_fuse_ground_feet_first_keeps_the_feet_where_seen():
+    """Under an estimated camera the feet place everyone whose feet are seen (their b kept), the
+    network the rest."""
+    geo = np.array([[0.0, 20.0], [np.nan, np.nan]])
+    net = np.array([[0.0, 22.0], [1.0, 30.0]])
+    args = (geo, np.array([1.0, np.nan]), np.array([True, False]), net, np.array([0.5, 2.0]))
+    xy, b = fuse_ground(*args, b_net_scale=1.0, feet_first=True)
+    np.testing.assert_array_equal(xy, [[0.0, 20.0], [1.0, 30.0]])
+    np.testing.assert_array_equal(b, [1.0, 2.0])
+    fused, _ = fuse_ground(*args, b_net_scale=1.0)
+    assert 20.0 < fused[0, 1] < 22.0  # the network's b of 0.5 would have pulled it
+
+
 def test_kitti_ankle_path_uncertainty_is_honest(shared_data):
     """On real OpenPifpaf keypoints with KITTI's assumed level camera (tilt known to about 1°),
     half of the ground errors lie within b·ln 2 (docs/evaluation.md)."""

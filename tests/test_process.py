@@ -148,7 +148,9 @@ def test_level_default_camera(tmp_path, example_clip, poses_file):
     assert not (tmp_path / "campus_walk.annotated.mp4").exists()
 
 
-def test_without_a_camera_file_the_run_self_calibrates(tmp_path, example_clip, poses_file):
+def test_without_a_camera_file_the_run_self_calibrates(
+    tmp_path, example_clip, example_camera, poses_file, shared_data
+):
     """No --camera: the camera comes from the people (reusing the run's own poses), the BEV is
     in the camera-centred frame and the summary records the estimate and its uncertainty."""
     result = run("process", str(example_clip), "--poses", str(poses_file), "--no-video",
@@ -170,6 +172,23 @@ def test_without_a_camera_file_the_run_self_calibrates(tmp_path, example_clip, p
     )
     df = _tracks(tmp_path)
     assert (df["bev_y_m"] > 0).all() and (df["predicted"] == 1).any()
+    # scored against the clip's 3D ground truth (the issue's targets): distances within 8 %, the
+    # BEV within 1 m in the self-calibrated frame, and MT's prediction ahead of constant velocity
+    from mtvideo.camera import Camera
+    from mtvideo.evaluation.gt3d import read_gt3d
+    from mtvideo.evaluation.tracks_csv import read_tracks_csv
+    from mtvideo.evaluation.trajectories import evaluate_trajectories
+
+    gt = read_gt3d(shared_data / "clips" / "campus_walk.gt.txt")
+    truth = Camera.from_file(example_camera)
+    res = evaluate_trajectories(
+        read_tracks_csv(tmp_path / "campus_walk.tracks.csv"), gt, camera_truth=truth,
+        tracking=False,
+    )  # fmt: skip
+    assert res["distance_error"]["median_rel_pct"] <= 8.0, res["distance_error"]
+    assert res["bev_error_m"]["median"] <= 1.0, res["bev_error_m"]
+    pred = res["prediction"]
+    assert pred["tool"]["fde_m"] < pred["cv"]["fde_m"], pred
 
 
 def test_fps_override(tmp_path, example_clip, example_camera, poses_file):

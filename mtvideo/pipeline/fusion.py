@@ -135,6 +135,13 @@ LAPLACE_B_PER_STD = 0.6745 / np.log(2.0)
 #: trained on those frames; L→T→LT's localizer needed 1.35). Refit after retraining the
 #: localizer (tests/test_fusion_ground.py checks it).
 NET_B_SCALE = 1.15
+#: Whether the network's position is fused with the feet's under an estimated camera (one with a
+#: spread: the self-calibration, or a file `mtvideo calibrate` wrote). Off: the feet place
+#: everyone whose feet are seen, the network the rest. On the example clip without a camera
+#: file the network (whose distances run 6 % long there even with the true camera) pulled the
+#: feet's 3.4 % distance error to 5.1 % and their 0.84 m BEV error to 1.31 m
+#: (docs/calibration.md); with the calibration file it changes nothing (0.139 against 0.138 m).
+NET_WITH_ESTIMATED_CAMERA = False
 
 
 @dataclass(frozen=True)
@@ -148,6 +155,7 @@ class FeetModel:
     contact_std_m: float = CONTACT_STD_M
     box_edge_margin_px: float = BOX_EDGE_MARGIN_PX
     net_b_scale: float = NET_B_SCALE
+    net_with_estimated_camera: bool = NET_WITH_ESTIMATED_CAMERA
 
 
 #: the constants as fitted, the default of every caller
@@ -230,8 +238,12 @@ def fuse_ground(
     b_net_scale: float = NET_B_SCALE,
     net_rel_std: float = 0.0,
     origin_xy: np.ndarray | None = None,
+    feet_first: bool = False,
 ) -> tuple[np.ndarray, np.ndarray]:
     """One ground position (N, 2) and Laplace scale b (N,) from the feet and the network.
+
+    With ``feet_first`` the feet's position and b are kept wherever they are usable, and the
+    network's only where they are not (an estimated camera, ``NET_WITH_ESTIMATED_CAMERA``).
 
     ``b_net`` (the localizer's ``sigma_m``) is first multiplied by ``b_net_scale``; with
     ``net_rel_std`` (the relative uncertainty of an estimated focal length, to which the
@@ -259,6 +271,10 @@ def fuse_ground(
     xy[only_geo] = np.asarray(xy_geo)[only_geo]
     b[only_geo] = np.asarray(sigma_geo)[only_geo]
     both = geo_ok & net_ok
+    if feet_first:
+        xy[both] = np.asarray(xy_geo)[both]
+        b[both] = np.asarray(sigma_geo)[both]
+        return xy, b
     if both.any():
         wg = 1.0 / (2.0 * np.square(np.asarray(sigma_geo)[both]))
         wn = 1.0 / (2.0 * np.square(b_net[both]))

@@ -120,6 +120,8 @@ class TrajectoryStage:
         self.pose_std_deg = spread["pose_std_deg"]
         self.focal_rel_std = spread["focal_rel_std"]
         self.height_rel_std = spread["height_rel_std"]
+        # an estimated camera carries its spread (self-calibration, or a calibrate-written file)
+        self.estimated = any(v > 0 for v in spread.values())
         self.feet = feet
         if predictor == "mt":
             self.predict = mt.predict
@@ -137,8 +139,10 @@ class TrajectoryStage:
     ) -> dict[str, np.ndarray]:
         """windows (M, T, 17, 3) undistorted keypoints ending at this frame, lengths (M,),
         boxes (M, 4) of this frame → per-track arrays of :class:`Trajectories`."""
-        bev, b, distance = self._place(windows, lengths, boxes)
-        self.positions.add(ids, time_s, bev, SIGMA_PER_B * b)
+        bev, b, b_noise, distance = self._place(windows, lengths, boxes)
+        # the predictor sees the positions' own noise: an estimated camera's error is one error
+        # shared by the whole scene, not jitter along a track
+        self.positions.add(ids, time_s, bev, SIGMA_PER_B * b_noise)
         steps, sigma, n = self.positions.steps(ids, time_s)
         speed, heading = self._motion(steps, n)
         pred, closest_m, closest_s = self._predict(steps, sigma, n)
@@ -155,8 +159,11 @@ class TrajectoryStage:
             "closest_s": closest_s,
         }
 
-    def _place(self, windows, lengths, boxes) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Ground position, its Laplace b and the distance to the body centre, this frame."""
+    def _place(
+        self, windows, lengths, boxes
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Ground position, its Laplace b, the b without the camera's own spread, and the
+        distance to the body centre, this frame."""
         loc = self.mt.localize(windows, self.K, lengths)
         idx, last = np.arange(len(lengths)), lengths - 1
         xyz = loc.xyz_cam.astype(np.float64)[idx, last]  # (M, 3)
@@ -164,26 +171,35 @@ class TrajectoryStage:
         b = loc.sigma_m.astype(np.float64)[idx, last]
         world = self.camera.cam_to_world(xyz)
         if not self.fuse:
-            return world[:, :2], b, r
+            return world[:, :2], b, b, r
         current = windows[idx, last]
         geo, geo_b, usable = ground_position(
             self.camera, current, boxes, self.pose_std_deg, self.feet, self.height_rel_std
         )
+        feet_first = self.estimated and not self.feet.net_with_estimated_camera
+        net_xy, net_b = world[:, :2], b
         xy, b = fuse_ground(
             geo,
             geo_b,
             usable,
-            world[:, :2],
-            b,
+            net_xy,
+            net_b,
             self.feet.net_b_scale,
             self.focal_rel_std,
             self.camera.center_world[:2],
+            feet_first=feet_first,
         )
+        b_noise = b
+        if self.estimated:
+            _, geo_b0, _ = ground_position(self.camera, current, boxes, 0.0, self.feet, 0.0)
+            _, b_noise = fuse_ground(
+                geo, geo_b0, usable, net_xy, net_b, self.feet.net_b_scale, feet_first=feet_first
+            )
         height = np.nan_to_num(
             loc.box_size_m[idx, last, 0].astype(np.float64), nan=FALLBACK_BODY_HEIGHT_M
         )
         centre = np.c_[xy, 0.5 * height]
-        return xy, b, np.linalg.norm(centre - self.camera.center_world, axis=1)
+        return xy, b, b_noise, np.linalg.norm(centre - self.camera.center_world, axis=1)
 
     def _motion(self, steps: np.ndarray, n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         m = len(n)
