@@ -19,7 +19,7 @@
    the same file (``mtvideo evaluate``'s rows).
 
 Writes ``docs/results.md`` and ``docs/results.json`` and replaces the table between the results
-markers of ``README.md`` and ``docs/model_card.md``.
+markers of ``docs/model_card.md``.
 """
 
 from __future__ import annotations
@@ -451,11 +451,11 @@ def _markdown_of(record: dict) -> str:
 
 
 def render(record: dict) -> None:
-    """Print the tables and write them to docs/results.md, README.md and the model card."""
+    """Print the tables and write them to docs/results.md and the model card."""
     md = _markdown_of(record)
     print(md)
     _write(REPO / "docs" / "results.md", "# Results\n\n" + md)
-    for doc in (REPO / "README.md", REPO / "docs" / "model_card.md"):
+    for doc in (REPO / "docs" / "model_card.md",):
         _replace_block(doc, md)
 
 

@@ -53,7 +53,8 @@ LENSES = [(9.5, 25.0, 0.0, 85.0, -0.25, 11), (8.0, 20.0, 2.0, 80.0, -0.25, 12),
 
 def test_barrel_lens_is_fitted(monkeypatch):
     """A barrel lens pulls the people near the edges inwards and shortens them, which a pinhole
-    fit reads as a higher camera; the fitted lens finds k1 and cuts the height error by 40 %."""
+    fit reads as a higher camera; the fitted lens finds k1 and cuts the mean height error
+    by at least 30 %."""
     from mtvideo.calibration import people
 
     height_err = {True: [], False: []}

@@ -160,10 +160,12 @@ def test_simulator_uncertainty_is_honest_at_every_distance():
         assert 0.42 <= b["coverage"] <= 0.62, name
 
 
-def test_real_yolo_poses_on_the_example_clip(example_clip, example_camera, shared_data):
-    """Real YOLO11n-pose people on 8 frames of the example clip, placed by ground_position as
-    ``process`` would feed it (undistorted keypoints, the YOLO keypoint rule, the tracker's boxes),
-    against the clip's 3D ground truth; the ankles' midpoint on Z = 0 (the old rule) is worse."""
+def test_dev_clip_snapshot_real_yolo_poses(example_clip, example_camera, shared_data):
+    """Regression snapshot on the development clip (the ankles, the box and their mean were
+    compared on it, docs/evaluation.md): real YOLO11n-pose people on 8 frames of the clip, placed
+    by ground_position as ``process`` would feed it (undistorted keypoints, the YOLO keypoint
+    rule, the tracker's boxes), against the clip's 3D ground truth; the ankles' midpoint on Z = 0
+    (the old rule) is worse."""
     from mtvideo.evaluation.gt3d import read_gt3d
     from mtvideo.evaluation.matching import match_frames
     from mtvideo.pose.yolo_backend import YoloPoseEstimator

@@ -347,8 +347,9 @@ def _box_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return inter / (area(a) + area(b) - inter)
 
 
-def test_walkers_path_and_speed_match_the_ground_truth(clip_rows, shared_data):
-    """Each track matched to a ground-truth person by box overlap; over the frames they share
+def test_dev_clip_snapshot_walkers_path_and_speed(clip_rows, shared_data):
+    """Regression snapshot on the development clip. Each track matched to a ground-truth
+    person by box overlap; over the frames they share
     (at least 2 s), the smoothed path and mean speed of people who walk (true speed >= 0.8 m/s)
     are within 15 % of the truth's, while the frame-to-frame sum of the same rows misses by more.
     """

@@ -148,15 +148,20 @@ def test_level_default_camera(tmp_path, example_clip, poses_file):
     assert not (tmp_path / "campus_walk.annotated.mp4").exists()
 
 
-def test_without_a_camera_file_the_run_self_calibrates(
-    tmp_path, example_clip, example_camera, poses_file, shared_data
-):
+@pytest.fixture(scope="module")
+def self_calibrated_run(tmp_path_factory, example_clip, poses_file) -> Path:
+    """No --camera: the run that most users get, on the clip's real YOLO poses."""
+    out = tmp_path_factory.mktemp("selfcal")
+    result = run("process", str(example_clip), "--poses", str(poses_file), "--no-video",
+                 "--output", str(out))  # fmt: skip
+    assert result.exit_code == 0, result.output
+    return out
+
+
+def test_without_a_camera_file_the_run_self_calibrates(self_calibrated_run):
     """No --camera: the camera comes from the people (reusing the run's own poses), the BEV is
     in the camera-centred frame and the summary records the estimate and its uncertainty."""
-    result = run("process", str(example_clip), "--poses", str(poses_file), "--no-video",
-                 "--output", str(tmp_path))  # fmt: skip
-    assert result.exit_code == 0, result.output
-    summary = json.loads((tmp_path / "campus_walk.summary.json").read_text())
+    summary = json.loads((self_calibrated_run / "campus_walk.summary.json").read_text())
     camera, calib = summary["camera"], summary["camera"]["self_calibration"]
     assert camera["pose_known"] is True and camera["source"].startswith("self-calibrated")
     assert calib["ok"] is True and calib["n_people"] >= 5
@@ -170,10 +175,15 @@ def test_without_a_camera_file_the_run_self_calibrates(
     assert used["focal_rel_std"] == pytest.approx(
         calib["focal_px_std"] / calib["focal_px"], rel=1e-2
     )
-    df = _tracks(tmp_path)
+    df = _tracks(self_calibrated_run)
     assert (df["bev_y_m"] > 0).all() and (df["predicted"] == 1).any()
-    # scored against the clip's 3D ground truth (the issue's targets): distances within 8 %, the
-    # BEV within 1 m in the self-calibrated frame, and MT's prediction ahead of constant velocity
+
+
+def test_dev_clip_snapshot_self_calibrated_scores(self_calibrated_run, example_camera, shared_data):
+    """Regression snapshot on the development clip, not evidence of accuracy: choices of the
+    no-camera path (feet first under an estimated camera) were judged on this clip, so these
+    bounds only catch a change that makes today's run worse. The accuracy claims for footage the
+    tool has not seen rest on the simulator (docs/calibration.md)."""
     from mtvideo.camera import Camera
     from mtvideo.evaluation.gt3d import read_gt3d
     from mtvideo.evaluation.tracks_csv import read_tracks_csv
@@ -182,7 +192,7 @@ def test_without_a_camera_file_the_run_self_calibrates(
     gt = read_gt3d(shared_data / "clips" / "campus_walk.gt.txt")
     truth = Camera.from_file(example_camera)
     res = evaluate_trajectories(
-        read_tracks_csv(tmp_path / "campus_walk.tracks.csv"), gt, camera_truth=truth,
+        read_tracks_csv(self_calibrated_run / "campus_walk.tracks.csv"), gt, camera_truth=truth,
         tracking=False,
     )  # fmt: skip
     assert res["distance_error"]["median_rel_pct"] <= 8.0, res["distance_error"]

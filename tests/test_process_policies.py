@@ -155,8 +155,10 @@ def test_no_ground_fusion_changes_only_the_position_columns(fusion_runs):
         assert not np.allclose(fused.loc[both, col], plain.loc[both, col]), col
 
 
-def test_ground_fusion_brings_the_people_closer_to_the_ground_truth(fusion_runs, gt_file):
-    """Feet on the calibrated ground plane: the fused positions are nearer the true ones."""
+def test_dev_clip_snapshot_ground_fusion_brings_the_people_closer(fusion_runs, gt_file):
+    """Regression snapshot on the development clip (the feet rule was compared on it): feet on
+    the calibrated ground plane bring the fused positions nearer the true ones. The constants
+    themselves were fitted on the simulator (docs/evaluation.md)."""
     (fused, _), (plain, _) = fusion_runs
     gt = pd.DataFrame(np.loadtxt(gt_file, delimiter=",")[:, [0, 2, 3, 4, 5, 7, 8]],
                       columns=["frame", "left", "top", "w", "h", "x", "y"])  # fmt: skip

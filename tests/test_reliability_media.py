@@ -84,7 +84,7 @@ def test_process_keeps_variable_frame_times(tmp_path):
 
 
 def test_odd_size_is_padded_by_replicating_the_edge(tmp_path):
-    """641×479 → 642×480, as the README's output table says: the extra column and row repeat
+    """641×479 → 642×480, as docs/outputs.md's file table says: the extra column and row repeat
     the last ones, nothing of the picture is cut and pixel coordinates stay those of the input."""
     rng = np.random.default_rng(7)
     cells = rng.integers(40, 256, (60, 81, 1), dtype=np.uint8).repeat(3, axis=2)  # grey: no

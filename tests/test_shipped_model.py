@@ -152,7 +152,7 @@ def test_synthetic_evaluation_matches_results_json_snapshot(tmp_path):
 
 
 def test_published_tables_match_results_json():
-    """README, model card and docs/results.md carry exactly the tables of docs/results.json."""
+    """The model card and docs/results.md carry exactly the tables of docs/results.json."""
     import importlib.util
 
     spec = importlib.util.spec_from_file_location("results", REPO / "benchmarks" / "results.py")
@@ -160,7 +160,7 @@ def test_published_tables_match_results_json():
     spec.loader.exec_module(results)
     md = results._markdown_of(RESULTS)
     assert "| biwi_hotel |" in md and "| pipeline rule |" in md
-    for doc in ("README.md", "docs/model_card.md", "docs/results.md"):
+    for doc in ("docs/model_card.md", "docs/results.md"):
         assert md in (REPO / doc).read_text(encoding="utf-8"), doc
 
 
