@@ -50,25 +50,3 @@ def test_the_command_exits_without_a_final_collection():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split()[-2:] == ["frozen", "True"], out.stdout
-
-
-def test_a_run_with_a_camera_file_imports_no_scipy(
-    tmp_path, short_poses, example_clip, example_camera
-):
-    """``process`` with a camera file needs no SciPy: the tracker's assignment solver is its own
-    (``scipy.optimize`` costs up to a second of CPU, competing with the pose network for the GIL;
-    self-calibration and the evaluation commands still use SciPy)."""
-    code = (
-        "from pathlib import Path\n"
-        "from mtvideo.pipeline import ProcessSettings, process_video\n"
-        "from mtvideo.pipeline.settings import CameraSettings, OutputSettings, PoseSettings\n"
-        "s = ProcessSettings(\n"
-        f"    output=OutputSettings(dir=Path({str(tmp_path / 'out')!r}), video=False),\n"
-        f"    pose=PoseSettings(poses_file=Path({str(short_poses)!r})),\n"
-        f"    camera=CameraSettings(file=Path({str(example_camera)!r})),\n"
-        ")\n"
-        f"r = process_video(Path({str(example_clip)!r}), s)\n"
-        "assert r.rows > 0\n"
-    )
-    loaded = _imported_after(code)
-    assert "scipy" not in loaded and "scipy.optimize" not in loaded

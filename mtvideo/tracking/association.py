@@ -6,12 +6,11 @@ All matrices are laid out (detections, tracks). Matches are (K, 2) int arrays of
 
 from __future__ import annotations
 
-import sys
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.optimize import linear_sum_assignment
 
-from mtvideo.tracking.assignment import linear_sum_assignment
 from mtvideo.tracking.boxes import directions
 
 _NO_MATCH = np.zeros((0, 2), dtype=np.int64)
@@ -27,16 +26,11 @@ class Assignment:
 
 
 def linear_assignment(score: np.ndarray) -> np.ndarray:
-    """Pairs maximising the total ``score`` (N, M): the Hungarian solver on ``-score``.
-
-    :mod:`mtvideo.tracking.assignment` returns the same pairs as SciPy's solver without importing
-    ``scipy.optimize`` (up to a second of CPU); when something else has loaded SciPy already
-    (self-calibration does), its C solver is the faster of the two on large problems."""
+    """Pairs maximising the total ``score`` (N, M): SciPy's Hungarian solver on ``-score``, the
+    solver the official tracker uses, so the regression against it can be exact."""
     if score.size == 0:
         return _NO_MATCH
-    loaded = sys.modules.get("scipy.optimize")
-    solve = linear_sum_assignment if loaded is None else loaded.linear_sum_assignment
-    rows, cols = solve(-score)
+    rows, cols = linear_sum_assignment(-score)
     return np.stack([rows, cols], axis=1).astype(np.int64)
 
 
