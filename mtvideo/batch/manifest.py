@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from mtvideo import __version__
-from mtvideo.io_utils import atomic_open, file_digest
+from mtvideo.io_utils import file_digest
 
 if TYPE_CHECKING:
     from mtvideo.pipeline.settings import ProcessSettings
@@ -63,12 +63,6 @@ class Manifest:
 
 def manifest_path(summary_path: Path) -> Path:
     return summary_path.with_name(summary_path.name.replace(".summary.json", ".manifest.json"))
-
-
-def write_manifest(path: Path, manifest: Manifest) -> None:
-    with atomic_open(path) as fh:
-        json.dump(manifest.to_json(), fh, indent=2, sort_keys=True)
-        fh.write("\n")
 
 
 def is_complete(path: Path, video: Path, settings_sha256: str, versions: dict) -> tuple[bool, str]:

@@ -116,12 +116,6 @@ def allocentric_from_rotation_y(rotation_y: torch.Tensor, xyz_cam: torch.Tensor)
     return wrap_angle(rotation_y - torch.atan2(xyz_cam[..., 0], xyz_cam[..., 2]))
 
 
-def project(xyz_cam: np.ndarray, K: np.ndarray) -> np.ndarray:
-    """Pinhole projection of camera-frame points (..., 3) -> pixels (..., 2) (NumPy)."""
-    uvw = np.einsum("...ij,...j->...i", K, xyz_cam)
-    return uvw[..., :2] / uvw[..., 2:3]
-
-
 def intrinsics_from_normalized(X: np.ndarray, uv: np.ndarray) -> np.ndarray:
     """Recover K from normalised coordinates ``X`` (34,) and pixels ``uv`` (17, 2).
 

@@ -13,7 +13,7 @@ import platform
 import sys
 import time
 from collections.abc import Callable, Iterable, Iterator
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -152,12 +152,3 @@ def run_poses(
                 json.dump(record, fh, indent=2, default=str)
                 fh.write("\n")
     return summary
-
-
-def summary_dict(summary: PoseRunSummary) -> dict[str, Any]:
-    """JSON-ready form of a summary."""
-    data = asdict(summary)
-    data.update({k: str(v) for k, v in data.items() if isinstance(v, Path)})
-    data["people_per_frame"] = summary.people_per_frame
-    data["seconds_per_frame"] = summary.seconds_per_frame
-    return data

@@ -28,10 +28,6 @@ class SparseFlowCMC:
         self._prev_gray: np.ndarray | None = None
         self._prev_points: np.ndarray | None = None
 
-    def reset(self) -> None:
-        self._prev_gray = None
-        self._prev_points = None
-
     def _gray(self, frame_rgb: np.ndarray) -> np.ndarray:
         frame = np.asarray(frame_rgb)
         gray = cv2.cvtColor(frame, cv2.COLOR_RGB2GRAY) if frame.ndim == 3 else frame

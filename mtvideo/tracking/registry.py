@@ -81,10 +81,6 @@ def register_tracker(name: str, target: str) -> None:
     _TRACKERS[name] = target
 
 
-def tracker_names() -> tuple[str, ...]:
-    return tuple(_TRACKERS)
-
-
 def create_tracker(name: str, fps: float, **settings: Any) -> Tracker:
     """The tracker ``name`` for a video at ``fps``; :class:`InputError` for an unknown name."""
     try:
