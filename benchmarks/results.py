@@ -128,9 +128,10 @@ def ground_fusion_rows(mt, data) -> dict:
 
     The localizer is causal, so its first 4 steps here are what it gives on the 4 observed steps
     alone: the predictors see exactly the input ``mtvideo process`` gives them."""
+    from ray_fusion import fuse_distance, ground_distance_arrays
+
     from mtvideo.model.evaluate import BINS
     from mtvideo.model.predictor import SIGMA_PER_B
-    from mtvideo.pipeline.fusion import fuse_distance, ground_distance_arrays
 
     full = np.asarray(data.valid).all(axis=1)
     kps = np.asarray(data.keypoints)[full]
