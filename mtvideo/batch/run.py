@@ -11,8 +11,8 @@ from pathlib import Path
 
 from mtvideo.batch.discover import VideoJob, discover
 from mtvideo.batch.job import JobResult, run_job
-from mtvideo.batch.manifest import is_complete, manifest_path, settings_hash, versions_for
 from mtvideo.errors import InputError
+from mtvideo.pipeline.manifest import is_complete, manifest_path, settings_hash, versions_for
 from mtvideo.pipeline.process import output_paths
 from mtvideo.pipeline.settings import ProcessSettings
 

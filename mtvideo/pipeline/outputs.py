@@ -42,7 +42,7 @@ def all_output_paths(video: str | Path, settings: ProcessSettings) -> dict[str, 
 def outputs_current(video: str | Path, settings: ProcessSettings) -> tuple[bool, str]:
     """Whether ``video``'s output set for ``settings`` is complete and current (its manifest
     matches the input, the settings and the versions), and why not."""
-    from mtvideo.batch.manifest import is_complete, settings_hash, versions_for
+    from mtvideo.pipeline.manifest import is_complete, settings_hash, versions_for
 
     manifest = all_output_paths(video, settings)["manifest"]
     sha = settings_hash(settings.manifest_dict())

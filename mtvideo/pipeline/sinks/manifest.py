@@ -1,7 +1,7 @@
 """``<stem>.manifest.json``, the last file of a set: what makes a finished output set reusable.
 
 It records the input's size and SHA-256, the hash of the settings that change the outputs, the
-versions involved and each output's size (see :mod:`mtvideo.batch.manifest`); single-file and
+versions involved and each output's size (see :mod:`mtvideo.pipeline.manifest`); single-file and
 folder runs both skip a video whose manifest still matches.
 """
 
@@ -10,8 +10,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from mtvideo.batch.manifest import Manifest, settings_hash, versions_for
 from mtvideo.io_utils import file_digest
+from mtvideo.pipeline.manifest import Manifest, settings_hash, versions_for
 from mtvideo.pipeline.sinks.base import RunContext, RunRecord
 from mtvideo.pipeline.sinks.files import FinalFileSink
 
