@@ -11,9 +11,8 @@ import torch
 from typer.testing import CliRunner
 
 from mtvideo.cli import app
-from mtvideo.model import load_model
+from mtvideo.model import build_model, load_model
 from mtvideo.model.checkpoint import checkpoint_payload, save_checkpoint
-from mtvideo.model.mt import build_model
 
 runner = CliRunner()
 SMALL_LOC = {"d_model": 32, "n_heads": 2, "n_layers": 1, "dim_feedforward": 64, "head_hidden": 32}

@@ -11,11 +11,8 @@ import typer
 from typer.core import TyperGroup
 
 from mtvideo import __version__
-from mtvideo.cli.console import err_console, print_error
+from mtvideo.cli.console import INTERRUPTED_EXIT, err_console, print_error
 from mtvideo.errors import MtvideoError
-
-#: exit code of a run stopped by Ctrl-C (128 + SIGINT), as shells report it
-INTERRUPTED_EXIT = 130
 
 
 class _Group(TyperGroup):

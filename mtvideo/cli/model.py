@@ -80,9 +80,8 @@ def _run_training(
     localizer_kind: str | None = None,
     extra: ExtraData | None = None,
 ) -> None:
-    from mtvideo.model.checkpoint import load_checkpoint
+    from mtvideo.model.checkpoint import build_model, load_checkpoint
     from mtvideo.model.convert import load_data
-    from mtvideo.model.mt import build_model
     from mtvideo.model.train import train
 
     _setup(device, threads)
@@ -395,10 +394,10 @@ def evaluate_command(
 ) -> None:
     """Localization ADE, distance error (absolute, relative, uncertainty coverage), the height
     prior, and prediction ADE/FDE, overall and by distance (0-10-20-30 m)."""
-    from mtvideo.model.checkpoint import import_official, load_checkpoint, load_model
+    from mtvideo.model.checkpoint import build_model, import_official, load_checkpoint, load_model
     from mtvideo.model.convert import load_data
     from mtvideo.model.evaluate import evaluate
-    from mtvideo.model.mt import MonoTransmotion, build_model
+    from mtvideo.model.mt import MonoTransmotion
 
     _setup(device, threads)
     untrained = ""

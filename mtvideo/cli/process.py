@@ -9,7 +9,7 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
-from mtvideo.cli.console import console, err_console, progress_bar
+from mtvideo.cli.console import INTERRUPTED_EXIT, console, err_console, progress_bar
 from mtvideo.errors import InputError, MtvideoError
 from mtvideo.pipeline.settings import (
     CameraSettings,
@@ -202,8 +202,6 @@ def process(
     try:
         code = run_batch_with_progress(videos, output, settings, jobs, executor, scheduler, force)
     except KeyboardInterrupt:  # complete videos have their manifests: a re-run skips them
-        from mtvideo.cli.app import INTERRUPTED_EXIT
-
         err_console.print("interrupted, re-run to resume")
         raise typer.Exit(INTERRUPTED_EXIT) from None
     raise typer.Exit(code)

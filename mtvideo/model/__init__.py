@@ -19,6 +19,7 @@ from mtvideo.lazy import lazy_getattr
 
 if TYPE_CHECKING:
     from mtvideo.model.checkpoint import (
+        build_model,
         import_official,
         load_checkpoint,
         load_model,
@@ -26,7 +27,7 @@ if TYPE_CHECKING:
     )
     from mtvideo.model.data import TrajectoryData, read_dataset, write_dataset, write_shard
     from mtvideo.model.localizer import Localizer, LocalizerConfig
-    from mtvideo.model.mt import Localization, MonoTransmotion, build_model
+    from mtvideo.model.mt import Localization, MonoTransmotion
     from mtvideo.model.predictor import Predictor, PredictorConfig
 
 #: imported on first use: the CLI builds the train options (mtvideo.model.settings) without torch
@@ -43,7 +44,7 @@ _WHERE = {
     "LocalizerConfig": "localizer",
     "Localization": "mt",
     "MonoTransmotion": "mt",
-    "build_model": "mt",
+    "build_model": "checkpoint",
     "Predictor": "predictor",
     "PredictorConfig": "predictor",
 }

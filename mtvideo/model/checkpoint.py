@@ -33,6 +33,7 @@ from mtvideo.errors import InputError, ResourceError
 from mtvideo.io_utils import atomic_path
 from mtvideo.model.kinds import PARTS
 from mtvideo.model.localizer import LocalizerConfig
+from mtvideo.model.mt import MonoTransmotion
 from mtvideo.model.predictor import PredictorConfig
 
 log = logging.getLogger(__name__)
@@ -58,6 +59,19 @@ def make_module(part: str, kind: str, config=None):
     if kind not in registry:
         raise InputError(f"unknown {part} kind {kind!r}; use one of {', '.join(registry)}")
     return registry[kind].module(_config(part, kind, config))
+
+
+def build_model(
+    localizer: str = "transformer",
+    predictor: str = "transformer",
+    localizer_config=None,
+    predictor_config=None,
+) -> MonoTransmotion:
+    """A fresh (untrained) model from kinds and configs (dataclass or dict)."""
+    return MonoTransmotion(
+        make_module("localizer", localizer, localizer_config),
+        make_module("predictor", predictor, predictor_config),
+    )
 
 
 def _versions() -> dict:
@@ -109,8 +123,6 @@ def localizer_spec(payload: dict, backend: str | None) -> tuple[dict, str]:
 def model_from_payload(
     payload: dict, where: str | Path = "<checkpoint>", backend: str | None = None
 ):
-    from mtvideo.model.mt import MonoTransmotion
-
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
         raise InputError(
             "not an mtvideo checkpoint (no 'format' key); released MonoTransmotion state_dicts "
@@ -326,8 +338,6 @@ def _load(module, sd, where) -> None:
 
 def import_official(localizer_sd, predictor_sd, causal: bool = True):
     """The released pair of state_dicts (dicts or paths) -> :class:`MonoTransmotion` (eval)."""
-    from mtvideo.model.mt import MonoTransmotion
-
     return MonoTransmotion(
         official_localizer(localizer_sd, causal=causal), official_predictor(predictor_sd)
     ).eval()

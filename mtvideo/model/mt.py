@@ -231,18 +231,3 @@ class MonoTransmotion(nn.Module):
         with torch.inference_mode(), _eval_mode(run):
             out = self.predict_relative(obs.to(self.device), run, s)
             return out.float().cpu().numpy()
-
-
-def build_model(
-    localizer: str = "transformer",
-    predictor: str = "transformer",
-    localizer_config=None,
-    predictor_config=None,
-) -> MonoTransmotion:
-    """A fresh (untrained) model from kinds and configs (dataclass or dict)."""
-    from mtvideo.model.checkpoint import make_module
-
-    return MonoTransmotion(
-        make_module("localizer", localizer, localizer_config),
-        make_module("predictor", predictor, predictor_config),
-    )
