@@ -54,21 +54,40 @@ def remove_leftovers(paths: list[Path]) -> None:
                     part.unlink()
 
 
+class PendingFile:
+    """A file written under a temporary name beside ``path``, then renamed into place.
+
+    The one temporary-file-then-rename of the package: every output (tables, the MP4, the BEV
+    plot, the JSON files) is written to :attr:`temp` and becomes visible under ``path`` only by
+    :meth:`commit`, so a failed run never leaves a half-written file under the final name. The
+    temporary name keeps the destination's suffix (or ``suffix``) so libraries that look at the
+    extension (PyAV, pandas, matplotlib) behave as for the final name.
+    """
+
+    def __init__(self, path: str | Path, suffix: str | None = None) -> None:
+        self.path = Path(path)
+        self.temp = temp_beside(self.path, self.path.suffix if suffix is None else suffix)
+
+    def commit(self) -> None:
+        """Move the finished temporary file into place."""
+        os.replace(self.temp, self.path)
+
+    def discard(self) -> None:
+        """Remove the temporary file, if it is still there."""
+        with contextlib.suppress(OSError):
+            self.temp.unlink()
+
+
 @contextlib.contextmanager
 def atomic_path(path: str | Path) -> Iterator[Path]:
-    """Yield a temporary path beside ``path``; rename it to ``path`` if the block succeeds.
-
-    The temporary file keeps the destination's suffix so libraries that look at the extension
-    (PyAV, pandas) behave as for the final name. On any exception it is removed.
-    """
-    path = Path(path)
-    tmp = temp_beside(path, path.suffix)
+    """Yield a temporary path beside ``path``; rename it to ``path`` if the block succeeds and
+    remove it on any exception (:class:`PendingFile` as a context manager)."""
+    pending = PendingFile(path)
     try:
-        yield tmp
-        os.replace(tmp, path)
+        yield pending.temp
+        pending.commit()
     except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            tmp.unlink()
+        pending.discard()
         raise
 
 

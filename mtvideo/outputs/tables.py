@@ -10,12 +10,11 @@ from __future__ import annotations
 import contextlib
 import csv
 import math
-import os
 from pathlib import Path
 
 import numpy as np
 
-from mtvideo.io_utils import temp_beside
+from mtvideo.io_utils import PendingFile
 from mtvideo.outputs.schema import csv_decimals
 
 
@@ -24,7 +23,8 @@ class _AtomicSink:
         self.path = Path(path)
         self.schema = schema
         self.names = [name for name, _ in schema]
-        self._tmp = temp_beside(self.path, self.path.suffix)
+        self._file = PendingFile(self.path)
+        self._tmp = self._file.temp
         self.rows = 0
         self._done = False
 
@@ -55,7 +55,7 @@ class _AtomicSink:
         self._finish()
 
     def commit(self) -> None:
-        os.replace(self._tmp, self.path)
+        self._file.commit()
 
     def abort(self) -> None:
         """Discard the file, also when finished but not committed."""
@@ -63,8 +63,7 @@ class _AtomicSink:
             self._done = True
             with contextlib.suppress(Exception):
                 self._finish()
-        with contextlib.suppress(FileNotFoundError):
-            self._tmp.unlink()
+        self._file.discard()
 
     def _finish(self) -> None:
         raise NotImplementedError

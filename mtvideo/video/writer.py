@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import contextlib
 import math
-import os
 from fractions import Fraction
 from pathlib import Path
 from types import TracebackType
@@ -21,7 +20,7 @@ import av
 import numpy as np
 
 from mtvideo.errors import InputError
-from mtvideo.io_utils import temp_beside
+from mtvideo.io_utils import PendingFile
 
 
 def _rate(fps: float) -> Fraction:
@@ -71,9 +70,10 @@ class VideoWriter:
         if not self.path.parent.is_dir():
             raise InputError("output folder does not exist", self.path.parent)
         try:
-            self._tmp = temp_beside(self.path, ".mp4")
+            self._file = PendingFile(self.path, ".mp4")
         except OSError as exc:
             raise InputError(f"cannot write here ({exc.strerror})", self.path.parent) from None
+        self._tmp = self._file.temp
         self._container = av.open(
             str(self._tmp), mode="w", format="mp4", options={"movflags": "+faststart"}
         )
@@ -144,7 +144,7 @@ class VideoWriter:
 
     def commit(self) -> None:
         """Move the finished file into place."""
-        os.replace(self._tmp, self.path)
+        self._file.commit()
 
     def abort(self) -> None:
         """Discard the partial or finished-but-uncommitted file (used when the work that feeds
@@ -153,8 +153,7 @@ class VideoWriter:
             self._closed = True
             with contextlib.suppress(Exception):
                 self._container.close()
-        with contextlib.suppress(FileNotFoundError):
-            self._tmp.unlink()
+        self._file.discard()
 
     def __enter__(self) -> VideoWriter:
         return self

@@ -6,12 +6,11 @@ it opens, so that this overlaps the pose network instead of adding to the end of
 
 from __future__ import annotations
 
-import contextlib
 from pathlib import Path
 
 import numpy as np
 
-from mtvideo.io_utils import temp_beside
+from mtvideo.io_utils import PendingFile
 from mtvideo.pipeline.background import WarmUp
 from mtvideo.pipeline.containers import Trajectories
 from mtvideo.pipeline.sinks.base import RunContext, RunRecord
@@ -37,7 +36,8 @@ class BevPlotSink:
     def __init__(self, path: Path, ctx: RunContext) -> None:
         self.path = path
         self._ctx = ctx
-        self._tmp = temp_beside(path, path.suffix)
+        self._file = PendingFile(path)
+        self._tmp = self._file.temp
         self._paths: dict[int, list[np.ndarray]] = {}
         self._warm = WarmUp(_import_matplotlib, "matplotlib")
 
@@ -63,12 +63,11 @@ class BevPlotSink:
         )
 
     def commit(self) -> None:
-        self._tmp.replace(self.path)
+        self._file.commit()
 
     def abort(self) -> None:
         self._warm.wait(timeout=10)
-        with contextlib.suppress(OSError):
-            self._tmp.unlink()
+        self._file.discard()
 
 
 def open_bev(path: Path, ctx: RunContext) -> BevPlotSink:

@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import contextlib
 from collections.abc import Callable
 from pathlib import Path
 
-from mtvideo.io_utils import temp_beside
+from mtvideo.io_utils import PendingFile
 from mtvideo.pipeline.containers import Trajectories
 from mtvideo.pipeline.sinks.base import RunRecord
 from mtvideo.video.frame import Frame
@@ -18,7 +17,8 @@ class FinalFileSink:
     def __init__(self, path: Path, render: Callable[[RunRecord, Path], None]) -> None:
         self.path = path
         self._render = render
-        self._tmp = temp_beside(path, path.suffix)
+        self._file = PendingFile(path)
+        self._tmp = self._file.temp
 
     @property
     def temp_path(self) -> Path:
@@ -31,8 +31,7 @@ class FinalFileSink:
         self._render(record, self._tmp)
 
     def commit(self) -> None:
-        self._tmp.replace(self.path)
+        self._file.commit()
 
     def abort(self) -> None:
-        with contextlib.suppress(OSError):
-            self._tmp.unlink()
+        self._file.discard()
