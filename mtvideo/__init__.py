@@ -6,15 +6,9 @@ heavy stages are imported on first use, so ``import mtvideo`` stays cheap.
 
 from __future__ import annotations
 
-from typing import Any
+from mtvideo.lazy import lazy_getattr
 
 __version__ = "0.1.0"
 __all__ = ["ProcessSettings", "__version__", "process_video"]
 
-
-def __getattr__(name: str) -> Any:
-    if name in ("process_video", "ProcessSettings"):
-        from mtvideo import pipeline
-
-        return getattr(pipeline, name)
-    raise AttributeError(f"module 'mtvideo' has no attribute {name!r}")
+__getattr__ = lazy_getattr(__name__, {"process_video": "pipeline", "ProcessSettings": "pipeline"})

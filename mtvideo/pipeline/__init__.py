@@ -6,7 +6,9 @@ does not import the stages and their libraries.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from mtvideo.lazy import lazy_getattr
 
 if TYPE_CHECKING:
     from mtvideo.pipeline.outputs import output_paths
@@ -16,17 +18,11 @@ if TYPE_CHECKING:
 __all__ = ["Models", "ProcessResult", "ProcessSettings", "output_paths", "process_video"]
 
 _WHERE = {
-    "Models": "mtvideo.pipeline.process",
-    "ProcessResult": "mtvideo.pipeline.process",
-    "process_video": "mtvideo.pipeline.process",
-    "output_paths": "mtvideo.pipeline.outputs",
-    "ProcessSettings": "mtvideo.pipeline.settings",
+    "Models": "process",
+    "ProcessResult": "process",
+    "process_video": "process",
+    "output_paths": "outputs",
+    "ProcessSettings": "settings",
 }
 
-
-def __getattr__(name: str) -> Any:
-    if name not in _WHERE:
-        raise AttributeError(f"module 'mtvideo.pipeline' has no attribute {name!r}")
-    import importlib
-
-    return getattr(importlib.import_module(_WHERE[name]), name)
+__getattr__ = lazy_getattr(__name__, _WHERE)
