@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import io
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -70,10 +71,12 @@ def _combine_parquet(target: Path, sources: list[tuple[str, Path]]) -> None:
 
 
 def _combine_csv(target: Path, sources: list[tuple[str, Path]]) -> None:
+    """Streams the sources' lines as they are, each behind its video's name: the per-video CSVs
+    come from :mod:`csv` already, so only the name needs quoting."""
     with atomic_open(target) as out:
         header_done = False
         for name, src in sources:
-            with open(src, encoding="utf-8") as fh:
+            with open(src, encoding="utf-8", newline="") as fh:
                 header = fh.readline().rstrip("\n")
                 if not header_done:
                     out.write("video," + header + "\n")
@@ -84,6 +87,7 @@ def _combine_csv(target: Path, sources: list[tuple[str, Path]]) -> None:
 
 
 def _csv_field(text: str) -> str:
-    if any(c in text for c in ',"\n'):
-        return '"' + text.replace('"', '""') + '"'
-    return text
+    """``text`` as one CSV field, quoted by :mod:`csv` as the tables' own writer quotes."""
+    buffer = io.StringIO()
+    csv.writer(buffer, lineterminator="\n").writerow([text])
+    return buffer.getvalue()[:-1]
