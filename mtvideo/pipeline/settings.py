@@ -10,9 +10,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import types
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, Union, get_args, get_origin, get_type_hints
 
 from mtvideo.camera import DEFAULT_HEIGHT_M, DEFAULT_HFOV_DEG, check_assumed_camera
 from mtvideo.errors import InputError
@@ -247,35 +248,24 @@ class ProcessSettings:
     @classmethod
     def from_dict(cls, data: dict) -> ProcessSettings:
         """The settings :meth:`as_dict` wrote (e.g. sent to a batch worker)."""
-        groups = {
-            "pose": PoseSettings,
-            "tracker": TrackerSettings,
-            "camera": CameraSettings,
-            "model": ModelSettings,
-            "output": OutputSettings,
-        }
-        values: dict[str, Any] = {}
-        for f in fields(cls):
-            if f.name not in data:
-                continue
-            value = data[f.name]
-            group = groups.get(f.name)
-            values[f.name] = group(**_typed(group, value)) if group else value
-        return cls(**values)
+        return from_plain(cls, data)
 
 
-_PATHS = {"poses_file", "file", "checkpoint", "dir"}
-
-
-def _typed(group: type, values: dict) -> dict:
-    """Paths and tuples back from their JSON forms."""
-    out = dict(values)
-    for name in _PATHS & set(out):
-        if out[name] is not None and not (group is PoseSettings and name == "checkpoint"):
-            out[name] = Path(out[name])
-    if "formats" in out:
-        out["formats"] = tuple(out["formats"])
-    for name, kind in (("feet", FeetModel), ("box_padding", BoxPadding)):
-        if isinstance(out.get(name), dict):
-            out[name] = kind(**out[name])
-    return out
+def from_plain(kind: Any, value: Any) -> Any:
+    """``value`` in its JSON form (:meth:`ProcessSettings.as_dict`) back as the type ``kind``,
+    read from the type hints: nested settings groups, paths, tuples; fields ``value`` lacks
+    keep their defaults."""
+    if value is None:
+        return None
+    if dataclasses.is_dataclass(kind) and isinstance(value, dict):
+        hints = get_type_hints(kind)
+        known = {f.name for f in fields(kind)}
+        return kind(**{k: from_plain(hints[k], v) for k, v in value.items() if k in known})
+    if isinstance(kind, types.UnionType) or get_origin(kind) is Union:
+        options = [arg for arg in get_args(kind) if arg is not type(None)]
+        return from_plain(options[0], value) if len(options) == 1 else value
+    if kind is Path:
+        return Path(value)
+    if get_origin(kind) is tuple:
+        return tuple(value)
+    return value
