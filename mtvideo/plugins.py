@@ -1,10 +1,37 @@
 """Registries name their entries by import path (``"package.module:attribute"``), so naming a pose
-backend, a tracker or an output never imports its heavy dependencies until it is used."""
+backend, a tracker or an output never imports its heavy dependencies until it is used.
+
+Another installed package adds entries through entry points, in the groups of :data:`GROUPS`
+(``[project.entry-points."mtvideo.trackers"]`` in its ``pyproject.toml``, ``iou =
+"mypkg.iou:IouTracker"``); the registries read them with :mod:`importlib.metadata` when they
+look a name up, so nothing has to import the package first."""
 
 from __future__ import annotations
 
 import importlib
 from typing import Any
+
+#: entry-point group -> what its entries name
+GROUPS = {
+    "mtvideo.trackers": "a tracker class (mtvideo.tracking.registry.Tracker)",
+    "mtvideo.pose_backends": "a PoseEstimator subclass (mtvideo.pose.base)",
+    "mtvideo.sinks": "a SinkSpec (mtvideo.pipeline.sinks)",
+}
+
+
+def entry_point_targets(group: str) -> dict[str, str]:
+    """``name -> "module:attribute"`` of the entry points that installed packages declare in
+    ``group`` (one of :data:`GROUPS`)."""
+    from importlib.metadata import entry_points
+
+    return {ep.name: ep.value for ep in entry_points(group=group)}
+
+
+def with_entry_points(group: str, registered: dict[str, str]) -> dict[str, str]:
+    """The ``registered`` entries, in their order, then the entry points of ``group`` under
+    other names (a registered name wins on a clash)."""
+    found = entry_point_targets(group)
+    return {**registered, **{k: v for k, v in found.items() if k not in registered}}
 
 
 def check_target(target: str, what: str) -> None:

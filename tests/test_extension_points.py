@@ -1,7 +1,8 @@
-"""Adding an output format, a tracker or a pose backend is one class plus one registration line.
+"""Adding an output format, a tracker or a pose backend is one class plus one entry point.
 
-Each toy below is registered the way docs/architecture.md says, then ``mtvideo process`` runs on
-the real example clip and the toy's effect shows in the outputs.
+Each toy below is declared the way docs/architecture.md says, as an entry point of a package
+installed on a temporary ``sys.path`` (a ``.dist-info`` folder, as pip writes it); then
+``mtvideo process`` runs on the real example clip and the toy's effect shows in the outputs.
 """
 
 from __future__ import annotations
@@ -16,11 +17,10 @@ from typer.testing import CliRunner
 
 from mtvideo.cli import app
 from mtvideo.io_utils import temp_beside
-from mtvideo.pipeline.sinks import SinkSpec, register_sink, unregister_sink
+from mtvideo.pipeline.sinks import SinkSpec, sink_specs
 from mtvideo.pose.base import PoseEstimator, register_backend
 from mtvideo.pose.types import Person
 from mtvideo.tracking.boxes import iou_matrix
-from mtvideo.tracking.registry import register_tracker
 from mtvideo.tracking.types import Tracks
 
 runner = CliRunner()
@@ -49,6 +49,9 @@ class FrameCountSink:
 
 def open_frame_counts(path: Path, ctx) -> FrameCountSink:
     return FrameCountSink(path, ctx)
+
+
+FRAME_COUNTS = SinkSpec("frame_counts", ".frames.txt", f"{__name__}:open_frame_counts")
 
 
 # -- a toy tracker: greedy IoU matching, no motion model
@@ -102,13 +105,33 @@ class StandingPersonEstimator(PoseEstimator):
         return [Person(keypoints=kps, bbox=np.array([383.0, 305, 417, 402]), score=0.9)]
 
 
+ENTRY_POINTS = f"""\
+[mtvideo.trackers]
+iou = {__name__}:IouTracker
+
+[mtvideo.pose_backends]
+standing = {__name__}:StandingPersonEstimator
+
+[mtvideo.sinks]
+frame_counts = {__name__}:FRAME_COUNTS
+"""
+
+
 @pytest.fixture()
-def registered():
-    register_sink(SinkSpec("frame_counts", ".frames.txt", f"{__name__}:open_frame_counts"))
-    register_tracker("iou", f"{__name__}:IouTracker")
-    register_backend("standing", f"{__name__}:StandingPersonEstimator")
-    yield
-    unregister_sink("frame_counts")
+def registered(tmp_path, monkeypatch):
+    """The toys as the entry points of an installed package ``mtvideo-toys``."""
+    info = tmp_path / "site" / "mtvideo_toys-0.1.dist-info"
+    info.mkdir(parents=True)
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: mtvideo-toys\nVersion: 0.1\n")
+    (info / "entry_points.txt").write_text(ENTRY_POINTS)
+    monkeypatch.syspath_prepend(str(tmp_path / "site"))
+
+
+def test_nothing_is_found_without_the_package():
+    from mtvideo.tracking.registry import tracker_targets
+
+    assert "iou" not in tracker_targets()
+    assert "frame_counts" not in {s.key for s in sink_specs()}
 
 
 def test_toy_sink_tracker_and_pose_backend(tmp_path, registered, example_clip, example_camera):
@@ -126,14 +149,6 @@ def test_toy_sink_tracker_and_pose_backend(tmp_path, registered, example_clip, e
         "--output",
         str(out),
     ]
-    from mtvideo.pipeline import ProcessSettings, process_video
-    from mtvideo.pipeline.settings import (
-        CameraSettings,
-        OutputSettings,
-        PoseSettings,
-        TrackerSettings,
-    )
-
     result = runner.invoke(app, args, catch_exceptions=False)
     assert result.exit_code == 0, result.output
     rows = pd.read_csv(out / "campus_walk.tracks.csv")
@@ -146,19 +161,25 @@ def test_toy_sink_tracker_and_pose_backend(tmp_path, registered, example_clip, e
     assert summary["pose"]["backend"] == "standing"
     assert summary["pose"]["model_keypoint_threshold"] == 0.3
 
-    # the IoU tracker through the Python API: one track, one row in every frame
-    iou = process_video(
-        example_clip,
-        ProcessSettings(
-            output=OutputSettings(dir=tmp_path / "iou", video=False),
-            camera=CameraSettings(file=example_camera),
-            pose=PoseSettings(backend="standing"),
-            tracker=TrackerSettings(name="iou"),
-            end_s=2.0,
-        ),
-    )
-    assert iou.summary["tracker"] == {"name": "iou"}
-    assert iou.rows == 14 and iou.tracks == 1
+    # the IoU tracker by --tracker: one track, one row in every frame, no offline completion
+    iou_out = tmp_path / "iou"
+    args[-1] = str(iou_out)
+    result = runner.invoke(app, [*args, "--tracker", "iou"], catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    summary = json.loads((iou_out / "campus_walk.summary.json").read_text())
+    assert summary["tracker"] == {"name": "iou"}
+    rows = pd.read_csv(iou_out / "campus_walk.tracks.csv")
+    assert len(rows) == 14 and set(rows["track_id"]) == {1}
+
+
+def test_an_unknown_tracker_is_one_line_before_any_frame(tmp_path, example_clip, example_camera):
+    args = ["process", str(example_clip), "--camera", str(example_camera), "--tracker", "nope"]
+    result = runner.invoke(app, [*args, "--output", str(tmp_path)])
+    assert result.exit_code == 2
+    assert result.output.strip().splitlines() == [
+        "error: --tracker: unknown tracker 'nope'; choose one of: deepocsort"
+    ]
+    assert not list(tmp_path.iterdir())
 
 
 def test_backend_without_threshold_is_refused():

@@ -35,7 +35,7 @@ from mtvideo.pipeline.settings import ProcessSettings
 from mtvideo.pipeline.sinks import RunContext
 from mtvideo.pipeline.stages import FrameStages
 from mtvideo.tracking.offline import OfflineCompletion
-from mtvideo.tracking.registry import create_tracker
+from mtvideo.tracking.registry import OfflineTracker, check_tracker_name, create_tracker
 from mtvideo.tracking.types import Poses
 from mtvideo.video import VideoReader
 from mtvideo.video.frame import Frame
@@ -201,13 +201,13 @@ def build_stages(models, settings, source, camera, fps: float) -> FrameStages:
         settings.model.predictor,
     )
     offline = None
-    if (settings.tracker.complete_tracks or settings.tracker.interpolate_gap_s > 0) and hasattr(
-        tracker, "matches"
+    if (settings.tracker.complete_tracks or settings.tracker.interpolate_gap_s > 0) and isinstance(
+        tracker, OfflineTracker
     ):
         offline = OfflineCompletion(
             tracker,
             fps,
-            tracker.config.min_hits,
+            tracker.min_hits,
             settings.tracker.complete_tracks,
             settings.tracker.interpolate_gap_s,
         )
@@ -250,6 +250,7 @@ def process_video(
     reader = VideoReader(video, fps=settings.fps, start_s=settings.start_s, end_s=settings.end_s)
     if settings.camera.file is not None:  # a bad camera file is refused before models load
         Camera.from_file(settings.camera.file, image_size=reader.size)
+    check_tracker_name(settings.tracker.name)  # and an unknown tracker
     outputs = OutputSet(video, settings)
     total = reader.expected_frames()
     if total == 0:

@@ -14,7 +14,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from mtvideo.errors import InputError, ResourceError
-from mtvideo.plugins import check_target, load_target
+from mtvideo.plugins import check_target, load_target, with_entry_points
 from mtvideo.pose.types import Person
 
 #: the keypoint threshold of a poses file whose backend is unknown: OpenPifpaf's, whose JSON
@@ -94,17 +94,24 @@ def register_backend(name: str, target: str) -> None:
     _BACKENDS[name] = target
 
 
+def backend_targets() -> dict[str, str]:
+    """Every backend by name: the registered ones, then the ``mtvideo.pose_backends`` entry
+    points of installed packages."""
+    return with_entry_points("mtvideo.pose_backends", _BACKENDS)
+
+
 def backend_names() -> tuple[str, ...]:
     """Names of the registered backends."""
-    return tuple(_BACKENDS)
+    return tuple(backend_targets())
 
 
 def backend_class(name: str) -> type[PoseEstimator]:
     """The class registered as ``name``; :class:`InputError` for an unknown name."""
+    targets = backend_targets()
     try:
-        target = _BACKENDS[name]
+        target = targets[name]
     except KeyError:
-        known = ", ".join(sorted(_BACKENDS))
+        known = ", ".join(sorted(targets))
         raise InputError(f"unknown pose backend {name!r}; choose one of: auto, {known}") from None
     cls = load_target(target)
     if not (isinstance(cls, type) and issubclass(cls, PoseEstimator)):

@@ -1,23 +1,32 @@
 """The tracker interface and the registry of trackers by name.
 
 A tracker takes one frame's :class:`~mtvideo.tracking.types.Poses` (and the frame, for appearance
-or camera-motion cues) and returns the frame's :class:`~mtvideo.tracking.types.Tracks`. Adding a
-tracker is one module with a class of that shape and one :func:`register_tracker` line; its
-constructor takes the frame rate and its own settings by keyword.
+or camera-motion cues) and returns the frame's :class:`~mtvideo.tracking.types.Tracks`. A tracker
+that also reports its matches and its confirmation count (:class:`OfflineTracker`) gets the
+offline completion (:mod:`mtvideo.tracking.offline`); either way the stages receive
+:class:`~mtvideo.tracking.offline.TrackedFrame`. Adding a tracker is one module with a class of
+that shape, whose constructor takes the frame rate and its own settings by keyword, and one
+:func:`register_tracker` line or one ``mtvideo.trackers`` entry point (:mod:`mtvideo.plugins`);
+``--tracker NAME`` selects it.
 """
 
 from __future__ import annotations
 
-from typing import Any, Protocol
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
 from mtvideo.errors import InputError
-from mtvideo.plugins import check_target, load_target
+from mtvideo.plugins import check_target, load_target, with_entry_points
 from mtvideo.tracking.types import Poses, Tracks
 
+GROUP = "mtvideo.trackers"
 
+
+@runtime_checkable
 class Tracker(Protocol):
+    """What the pipeline calls on every tracker."""
+
     def update(self, poses: Poses, image: np.ndarray | None) -> Tracks:
         """Track one frame; ``image`` (H×W×3 RGB) is None when :attr:`needs_image` is False."""
 
@@ -27,6 +36,21 @@ class Tracker(Protocol):
 
     def describe(self) -> dict[str, Any]:
         """Name and settings, for the summary."""
+
+
+@runtime_checkable
+class OfflineTracker(Tracker, Protocol):
+    """A tracker the offline completion can hold back frames for (``--complete-tracks``,
+    ``--interpolate-gap``): after each :meth:`update` it reports every match of the frame."""
+
+    @property
+    def matches(self) -> list[tuple[int, int | None, int]]:
+        """This frame's matches as (internal id, public id or None while unconfirmed,
+        detection index), confirmed or not."""
+
+    @property
+    def min_hits(self) -> int:
+        """Matches before a track is output (the completion's lag)."""
 
 
 class DeepOCSortTracker:
@@ -65,6 +89,10 @@ class DeepOCSortTracker:
         """This frame's matches, confirmed or not (for :mod:`mtvideo.tracking.offline`)."""
         return self._tracker.matches
 
+    @property
+    def min_hits(self) -> int:
+        return self.config.min_hits
+
     def describe(self) -> dict[str, Any]:
         return {
             "name": self.name,
@@ -81,11 +109,24 @@ def register_tracker(name: str, target: str) -> None:
     _TRACKERS[name] = target
 
 
+def tracker_targets() -> dict[str, str]:
+    """Every tracker by name: the registered ones, then the ``mtvideo.trackers`` entry points
+    of installed packages."""
+    return with_entry_points(GROUP, _TRACKERS)
+
+
+def check_tracker_name(name: str) -> str:
+    """The import path of tracker ``name``; :class:`InputError` for an unknown name."""
+    targets = tracker_targets()
+    if name not in targets:
+        known = ", ".join(sorted(targets))
+        raise InputError(f"--tracker: unknown tracker {name!r}; choose one of: {known}")
+    return targets[name]
+
+
 def create_tracker(name: str, fps: float, **settings: Any) -> Tracker:
     """The tracker ``name`` for a video at ``fps``; :class:`InputError` for an unknown name."""
-    try:
-        target = _TRACKERS[name]
-    except KeyError:
-        known = ", ".join(sorted(_TRACKERS))
-        raise InputError(f"--tracker: unknown tracker {name!r}; choose one of: {known}") from None
-    return load_target(target)(fps, **settings)
+    tracker = load_target(check_tracker_name(name))(fps, **settings)
+    if not isinstance(tracker, Tracker):
+        raise InputError(f"--tracker {name}: {type(tracker).__name__} lacks update/describe")
+    return tracker

@@ -14,8 +14,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from mtvideo.errors import InputError
 from mtvideo.pipeline.sinks.base import RunContext, RunRecord, Sink
-from mtvideo.plugins import check_target, load_target
+from mtvideo.plugins import check_target, entry_point_targets, load_target
 
 if TYPE_CHECKING:
     from mtvideo.pipeline.settings import ProcessSettings
@@ -79,12 +80,27 @@ def unregister_sink(key: str) -> None:
 
 
 def sink_specs() -> tuple[SinkSpec, ...]:
-    return tuple(_SINKS.values())
+    """Every output in finish order: the registered ones, with the ``mtvideo.sinks`` entry
+    points of installed packages (each names a :class:`SinkSpec`) before the summary and the
+    manifest; a registered key wins on a clash."""
+    specs = dict(_SINKS)
+    for key, target in entry_point_targets("mtvideo.sinks").items():
+        if key not in specs:
+            spec = load_target(target)
+            if not isinstance(spec, SinkSpec) or spec.key != key:
+                raise InputError(
+                    f"entry point mtvideo.sinks {key}: {target} is not a SinkSpec {key!r}"
+                )
+            specs[key] = spec
+    for key in _LAST:
+        if key in specs:
+            specs[key] = specs.pop(key)
+    return tuple(specs.values())
 
 
 def table_formats() -> tuple[str, ...]:
     """What ``--format`` accepts."""
-    return tuple(dict.fromkeys(s.table_format for s in _SINKS.values() if s.table_format))
+    return tuple(dict.fromkeys(s.table_format for s in sink_specs() if s.table_format))
 
 
 def _table(fmt: str) -> Callable[[ProcessSettings], bool]:
