@@ -79,6 +79,51 @@ def run_batch(
     sha = settings_hash(settings.manifest_dict())  # as each video's manifest records it
     versions = versions_for(settings)
 
+    results, todo = _complete_ones(found, out_root, settings, sha, versions, force)
+    if on_start is not None:
+        on_start(found, results)
+    for i, r in enumerate(results):
+        if r is not None and on_result is not None:
+            on_result(i, r)
+
+    todo_jobs = [found[i] for i in todo]
+    if todo_jobs:
+        stream = _results_stream(
+            todo_jobs,
+            settings_dict,
+            out_root,
+            sha,
+            versions,
+            jobs,
+            executor,
+            scheduler,
+            on_progress,
+        )
+        for k, result in stream:
+            index = todo[k]
+            results[index] = result
+            if on_result is not None:
+                on_result(index, result)
+
+    final = [r for r in results if r is not None]
+    from mtvideo.batch.report import write_combined, write_report
+
+    report = out_root / "batch_report.csv"
+    write_report(report, final)
+    combined = write_combined(out_root, found, final, settings)
+    return BatchResult(found, final, report, combined, time.perf_counter() - t0)
+
+
+def _complete_ones(
+    found: list[VideoJob],
+    out_root: Path,
+    settings: ProcessSettings,
+    sha: str,
+    versions: dict,
+    force: bool,
+) -> tuple[list[JobResult | None], list[int]]:
+    """A "skipped" result for every video whose outputs are complete and current (none with
+    ``force``), and the indices of the others, to run."""
     results: list[JobResult | None] = [None] * len(found)
     todo: list[int] = []
     for i, job in enumerate(found):
@@ -94,45 +139,23 @@ def run_batch(
         else:
             log.debug("%s: %s", job.name, why)
             todo.append(i)
-    if on_start is not None:
-        on_start(found, results)
-    for i, r in enumerate(results):
-        if r is not None and on_result is not None:
-            on_result(i, r)
+    return results, todo
 
-    todo_jobs = [found[i] for i in todo]
-    if todo_jobs:
-        if executor == "dask":
-            from mtvideo.batch.dask_executor import run_dask
 
-            stream = run_dask(todo_jobs, settings_dict, out_root, sha, versions, scheduler or "")
-        elif (jobs or default_jobs()) <= 1 or len(todo_jobs) == 1:
-            stream = _run_here(todo_jobs, settings_dict, out_root, sha, versions, on_progress)
-        else:
-            from mtvideo.batch.local import run_local
+def _results_stream(
+    todo_jobs, settings_dict, out_root, sha, versions, jobs, executor, scheduler, on_progress
+):
+    """(index into ``todo_jobs``, result) as the executor finishes each video."""
+    if executor == "dask":
+        from mtvideo.batch.dask_executor import run_dask
 
-            stream = run_local(
-                todo_jobs,
-                settings_dict,
-                out_root,
-                sha,
-                versions,
-                jobs or default_jobs(),
-                on_progress,
-            )
-        for k, result in stream:
-            index = todo[k]
-            results[index] = result
-            if on_result is not None:
-                on_result(index, result)
+        return run_dask(todo_jobs, settings_dict, out_root, sha, versions, scheduler or "")
+    if (jobs or default_jobs()) <= 1 or len(todo_jobs) == 1:
+        return _run_here(todo_jobs, settings_dict, out_root, sha, versions, on_progress)
+    from mtvideo.batch.local import run_local
 
-    final = [r for r in results if r is not None]
-    from mtvideo.batch.report import write_combined, write_report
-
-    report = out_root / "batch_report.csv"
-    write_report(report, final)
-    combined = write_combined(out_root, found, final, settings)
-    return BatchResult(found, final, report, combined, time.perf_counter() - t0)
+    workers = jobs or default_jobs()
+    return run_local(todo_jobs, settings_dict, out_root, sha, versions, workers, on_progress)
 
 
 def _run_here(jobs, settings_dict, out_root, sha, versions, on_progress):

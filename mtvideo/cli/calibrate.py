@@ -81,21 +81,7 @@ def calibrate(
     check_output(png, overwrite)
 
     if points is not None:
-        from mtvideo.calibration.points import calibrate_from_points, read_points
-
-        pts = read_points(points)
-        image, size = _middle_frame(video, fps, start, end)
-        K = dist = None
-        if camera is not None:
-            from mtvideo.camera import Camera
-
-            cam_file = Camera.from_file(camera, size)
-            K, dist = cam_file.K, cam_file.dist
-        result = calibrate_from_points(pts, size, K, dist, source=f"points {points.name}")
-        _write_json(atomic_open, output, result.to_json())
-        write_png(png, draw_check_image(image, result.camera, points=pts))
-        console.print(_points_table(result))
-        console.print(f"camera → {output}, check image → {png}")
+        _calibrate_from_points(video, points, camera, fps, start, end, output, png)
         return
 
     from mtvideo.calibration import self_calibrate
@@ -114,6 +100,38 @@ def calibrate(
     _write_json(atomic_open, output, result.to_json())
     best = max(sample, key=lambda s: len(s[1]))[1] if sample else []
     write_png(png, draw_check_image(image, result.camera(size), people=best))
+    console.print(f"camera → {output}, check image → {png}")
+
+
+def _calibrate_from_points(
+    video: Path,
+    points: Path,
+    camera: Path | None,
+    fps: float | None,
+    start: float | None,
+    end: float | None,
+    output: Path,
+    png: Path,
+) -> None:
+    """``calibrate --points``: solve the camera from measured ground points, write it and its
+    check image."""
+    from mtvideo.calibration.check_image import draw_check_image, write_png
+    from mtvideo.calibration.points import calibrate_from_points, read_points
+    from mtvideo.cli.console import console
+    from mtvideo.io_utils import atomic_open
+
+    pts = read_points(points)
+    image, size = _middle_frame(video, fps, start, end)
+    K = dist = None
+    if camera is not None:
+        from mtvideo.camera import Camera
+
+        cam_file = Camera.from_file(camera, size)
+        K, dist = cam_file.K, cam_file.dist
+    result = calibrate_from_points(pts, size, K, dist, source=f"points {points.name}")
+    _write_json(atomic_open, output, result.to_json())
+    write_png(png, draw_check_image(image, result.camera, points=pts))
+    console.print(_points_table(result))
     console.print(f"camera → {output}, check image → {png}")
 
 

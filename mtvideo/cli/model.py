@@ -394,41 +394,16 @@ def evaluate_command(
 ) -> None:
     """Localization ADE, distance error (absolute, relative, uncertainty coverage), the height
     prior, and prediction ADE/FDE, overall and by distance (0-10-20-30 m)."""
-    from mtvideo.model.checkpoint import build_model, import_official, load_checkpoint, load_model
-    from mtvideo.model.convert import load_data
     from mtvideo.model.evaluate import evaluate
-    from mtvideo.model.mt import MonoTransmotion
-
-    _setup(device, threads)
-    untrained = ""
-    if json_out is not None and not json_out.parent.is_dir():
-        raise InputError("the output folder does not exist", json_out.parent)
-    if official_localizer is not None:
-        if official_predictor is None:
-            raise InputError("--official-localizer needs --official-predictor too")
-        mt = import_official(official_localizer, official_predictor).to(device)
-    elif model is not None:
-        mt, info = load_checkpoint(model, device, backend=backend.value)
-        stages = {h.get("stage") for h in info.get("history", [])}
-        if (
-            predictor is PredictorKind.model
-            and mt.predictor_kind == "transformer"
-            and not (stages & {"predictor", "joint"})
-        ):
-            untrained = f"{model} has no trained predictor (stages: {', '.join(sorted(stages))})"
-    else:
-        mt = load_model(None, device, backend=backend.value)
-    if predictor is not PredictorKind.model:
-        rule = build_model(predictor=predictor.value).predictor
-        mt = MonoTransmotion(mt.localizer, rule).eval()
     from mtvideo.pose.base import model_keypoint_threshold
 
-    dataset = load_data(data, split)
-    if fold is not None:
-        from mtvideo.model.data import group_folds, parse_fold
-
-        i, k = parse_fold(fold)
-        dataset = dataset[group_folds(dataset.scene, k) == i]
+    _setup(device, threads)
+    if json_out is not None and not json_out.parent.is_dir():
+        raise InputError("the output folder does not exist", json_out.parent)
+    mt, untrained = _model_to_evaluate(
+        model, official_localizer, official_predictor, predictor, backend.value, device
+    )
+    dataset = _evaluation_data(data, split, fold)
     threshold = None if all_keypoints else model_keypoint_threshold(backend.value)
     result = evaluate(mt, dataset, batch_size=batch_size, kp_threshold=threshold)
     rule = "every keypoint" if threshold is None else f"keypoints ≥ {threshold:g} confidence"
@@ -443,23 +418,65 @@ def evaluate_command(
             "(train stage T, or pass --predictor kalman)"
         )
     if json_out is not None:
-        from mtvideo.io_utils import atomic_open
+        run = {"data": str(data), "model": str(model), "split": split}
+        rule_name = "all" if threshold is None else backend.value
+        run.update(predictor=predictor.value, keypoint_rule=rule_name, fold=fold)
+        _write_json(json_out, {**run, **result.to_dict()})
 
-        with atomic_open(json_out) as fh:
-            json.dump(
-                {
-                    "data": str(data),
-                    "model": str(model),
-                    "split": split,
-                    "predictor": predictor.value,
-                    "keypoint_rule": "all" if threshold is None else backend.value,
-                    "fold": fold,
-                    **result.to_dict(),
-                },
-                fh,
-                indent=2,
-            )
-            fh.write("\n")
+
+def _write_json(path: Path, record: dict) -> None:
+    from mtvideo.io_utils import atomic_open
+
+    with atomic_open(path) as fh:
+        json.dump(record, fh, indent=2)
+        fh.write("\n")
+
+
+def _model_to_evaluate(
+    model: Path | None,
+    official_localizer: Path | None,
+    official_predictor: Path | None,
+    predictor: PredictorKind,
+    backend: str,
+    device: str,
+):
+    """The model ``evaluate`` scores, and why its predictions mean nothing ("" if they do)."""
+    from mtvideo.model.checkpoint import build_model, import_official, load_checkpoint, load_model
+    from mtvideo.model.mt import MonoTransmotion
+
+    untrained = ""
+    if official_localizer is not None:
+        if official_predictor is None:
+            raise InputError("--official-localizer needs --official-predictor too")
+        mt = import_official(official_localizer, official_predictor).to(device)
+    elif model is not None:
+        mt, info = load_checkpoint(model, device, backend=backend)
+        stages = {h.get("stage") for h in info.get("history", [])}
+        if (
+            predictor is PredictorKind.model
+            and mt.predictor_kind == "transformer"
+            and not (stages & {"predictor", "joint"})
+        ):
+            untrained = f"{model} has no trained predictor (stages: {', '.join(sorted(stages))})"
+    else:
+        mt = load_model(None, device, backend=backend)
+    if predictor is not PredictorKind.model:
+        rule = build_model(predictor=predictor.value).predictor
+        mt = MonoTransmotion(mt.localizer, rule).eval()
+    return mt, untrained
+
+
+def _evaluation_data(data: Path, split: str, fold: str | None):
+    """The dataset ``evaluate`` scores: ``split`` of ``data``, only fold I of K with ``fold``."""
+    from mtvideo.model.convert import load_data
+
+    dataset = load_data(data, split)
+    if fold is not None:
+        from mtvideo.model.data import group_folds, parse_fold
+
+        i, k = parse_fold(fold)
+        dataset = dataset[group_folds(dataset.scene, k) == i]
+    return dataset
 
 
 def register(app: typer.Typer) -> None:

@@ -78,8 +78,7 @@ def poses(
     overwrite: Annotated[bool, typer.Option(help="Replace existing output files.")] = False,
 ) -> None:
     """Run only the 2D pose stage and write OpenPifpaf-style JSON lines (frame index and time)."""
-    from mtvideo.cli.console import console, progress_bar
-    from mtvideo.pose.run import check_output, metadata_path, run_poses
+    from mtvideo.pose.run import check_output, metadata_path
     from mtvideo.pose.select import select_estimator
 
     check_output(output, overwrite)  # before loading any model
@@ -98,6 +97,23 @@ def poses(
         keypoint_threshold=keypoint_threshold,
         instance_threshold=instance_threshold,
     )
+    _run_and_report(video, output, selection, fps, start, end, batch_size, overwrite)
+
+
+def _run_and_report(
+    video: Path,
+    output: Path,
+    selection,
+    fps: float | None,
+    start: float | None,
+    end: float | None,
+    batch_size: int,
+    overwrite: bool,
+) -> None:
+    """Run the pose stage with a progress bar and print what it found."""
+    from mtvideo.cli.console import console, progress_bar
+    from mtvideo.pose.run import run_poses
+
     with progress_bar(transient=True) as bar:
         task = bar.add_task(f"poses ({selection.name})", total=None)
 

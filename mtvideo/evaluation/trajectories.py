@@ -201,35 +201,8 @@ def evaluate_trajectories(
     ``predictors`` maps extra names to functions (N, 4, 2) own history → (N, 6, 2), scored on the
     same rows as constant velocity and Kalman (e.g. the shipped model's ``predict``)."""
     frames = resolve_frames(tracks, start_frame, fps)
-    tool_cam = tracks.summary_camera()
-    true_cam = camera_truth if camera_truth is not None else tool_cam
-    if tool_cam is None:
-        tool_cam = camera_truth
-    self_frame = bool(
-        camera_truth is not None and tool_cam is not None and not same_pose(tool_cam, camera_truth)
-    )
-    warning = None
-    if (
-        camera_truth is None
-        and tool_cam is not None
-        and (not tool_cam.pose_known or "self" in tool_cam.source.lower())
-    ):
-        warning = (
-            f"the run's camera ({tool_cam.source}) is not a calibration: its BEV is camera-centred "
-            "while the ground truth is in its own world frame; pass --camera-truth CAM.json"
-        )
-    # ground truth of the frames the run covered, in the tool's frame numbering and BEV frame
-    clip = frames.gt_to_clip(gt.frames)
-    keep = (clip >= frames.first) & (clip <= frames.last)
-    analysed = analysed_frames(tracks, frames)
-    if analysed is not None:  # --analysis-fps: only the analysed frames have rows
-        keep &= np.isin(clip, analysed)
-    if not keep.any():
-        raise InputError(
-            f"no ground-truth frame falls in the run's clip frames {frames.first}..{frames.last} "
-            f"(GT frame = clip frame + 1 + start frame {frames.start_frame}); check --start-frame"
-        )
-    gt = GroundTruth3D(gt.frames[keep], gt.ids[keep], gt.boxes[keep], gt.xy[keep])
+    tool_cam, true_cam, self_frame, warning = _cameras(tracks, camera_truth)
+    gt, analysed = _gt_of_the_run(tracks, gt, frames)
     # the run's Y axis is its camera's ray through its own principal point (the image centre for
     # a self-calibrated camera), which the true camera places in the world
     axis_px = (float(tool_cam.K[0, 2]), float(tool_cam.K[1, 2])) if self_frame else None
@@ -270,26 +243,79 @@ def evaluate_trajectories(
     if self_frame:  # the same with Y along the true optical axis instead
         gt_axis = to_self_frame(camera_truth, gt.xy)
         out["bev_error_optical_axis_m"] = _stats(np.linalg.norm(bev[m] - gt_axis[match[m]], axis=1))
-
-    sigma = tracks["loc_sigma_m"]
     dist_err = np.full(len(tracks), np.nan)
+    out["distance_error"] = None
     if tool_cam is not None and true_cam is not None:
-        d_tool = np.linalg.norm(np.c_[bev, np.zeros(len(bev))] - tool_cam.center_world, axis=1)
-        gxyz = np.c_[gt.xy, np.zeros(len(gt))]
-        d_true = np.linalg.norm(gxyz - true_cam.center_world, axis=1)
-        dist_err[m] = d_tool[m] - d_true[match[m]]
-        rel = np.abs(dist_err[m]) / d_true[match[m]]
-        ok = np.isfinite(dist_err[m])
-        out["distance_error"] = {
-            "median_abs_m": float(np.median(np.abs(dist_err[m][ok]))) if ok.any() else math.nan,
-            "median_rel_pct": float(100 * np.median(rel[ok])) if ok.any() else math.nan,
-            "median_signed_m": float(np.median(dist_err[m][ok])) if ok.any() else math.nan,
-            "n": int(ok.sum()),
-        }
-    else:
-        out["distance_error"] = None
+        out["distance_error"] = _distance_error(bev, gt, match, tool_cam, true_cam, dist_err)
+    out["coverage"] = _coverage(err, dist_err, tracks["loc_sigma_m"], m)
+    gt_tool = GroundTruth3D(gt.frames, gt.ids, gt.boxes, gt_xy_tool)
+    out["prediction"] = _prediction(tracks, gt_tool, frames, match, predictors or {})
+    if tracking:
+        out["tracking"] = _tracking(tracks, gt, tool_gt_frames)
+    return out
+
+
+def _cameras(tracks: ToolTracks, camera_truth: Camera | None):
+    """The run's camera, the true one, whether the run's BEV is in a frame of its own (its
+    camera is not the true pose), and the warning when nothing says where the truth is."""
+    tool_cam = tracks.summary_camera()
+    true_cam = camera_truth if camera_truth is not None else tool_cam
+    if tool_cam is None:
+        tool_cam = camera_truth
+    self_frame = bool(
+        camera_truth is not None and tool_cam is not None and not same_pose(tool_cam, camera_truth)
+    )
+    warning = None
+    if (
+        camera_truth is None
+        and tool_cam is not None
+        and (not tool_cam.pose_known or "self" in tool_cam.source.lower())
+    ):
+        warning = (
+            f"the run's camera ({tool_cam.source}) is not a calibration: its BEV is camera-centred "
+            "while the ground truth is in its own world frame; pass --camera-truth CAM.json"
+        )
+    return tool_cam, true_cam, self_frame, warning
+
+
+def _gt_of_the_run(tracks: ToolTracks, gt: GroundTruth3D, frames: Frames):
+    """The ground truth of the frames the run covered (and analysed), in the tool's frame
+    numbering, and the analysed frames (None: every frame)."""
+    clip = frames.gt_to_clip(gt.frames)
+    keep = (clip >= frames.first) & (clip <= frames.last)
+    analysed = analysed_frames(tracks, frames)
+    if analysed is not None:  # --analysis-fps: only the analysed frames have rows
+        keep &= np.isin(clip, analysed)
+    if not keep.any():
+        raise InputError(
+            f"no ground-truth frame falls in the run's clip frames {frames.first}..{frames.last} "
+            f"(GT frame = clip frame + 1 + start frame {frames.start_frame}); check --start-frame"
+        )
+    return GroundTruth3D(gt.frames[keep], gt.ids[keep], gt.boxes[keep], gt.xy[keep]), analysed
+
+
+def _distance_error(bev, gt, match, tool_cam: Camera, true_cam: Camera, dist_err) -> dict:
+    """Camera-to-person distance error of the matched rows (each camera its own distance);
+    fills ``dist_err`` (signed, per tool row) for the coverage."""
+    m = match >= 0
+    d_tool = np.linalg.norm(np.c_[bev, np.zeros(len(bev))] - tool_cam.center_world, axis=1)
+    gxyz = np.c_[gt.xy, np.zeros(len(gt))]
+    d_true = np.linalg.norm(gxyz - true_cam.center_world, axis=1)
+    dist_err[m] = d_tool[m] - d_true[match[m]]
+    rel = np.abs(dist_err[m]) / d_true[match[m]]
+    ok = np.isfinite(dist_err[m])
+    return {
+        "median_abs_m": float(np.median(np.abs(dist_err[m][ok]))) if ok.any() else math.nan,
+        "median_rel_pct": float(100 * np.median(rel[ok])) if ok.any() else math.nan,
+        "median_signed_m": float(np.median(dist_err[m][ok])) if ok.any() else math.nan,
+        "n": int(ok.sum()),
+    }
+
+
+def _coverage(err, dist_err, sigma, m) -> dict:
+    """How often the errors lie within b·ln 2 (0.5 when the Laplace scale b is honest)."""
     ok = m & np.isfinite(err) & np.isfinite(sigma) & (sigma > 0)
-    out["coverage"] = {
+    return {
         "definition": "share of matched rows with BEV error <= ln(2) * loc_sigma_m "
         "(loc_sigma_m = Laplace scale b; 0.5 when honest)",
         "bev": float(np.mean(err[ok] <= LN2 * sigma[ok])) if ok.any() else math.nan,
@@ -299,25 +325,25 @@ def evaluate_trajectories(
         "median_error_over_b": float(np.median(err[ok] / sigma[ok])) if ok.any() else math.nan,
         "n": int(ok.sum()),
     }
-    gt_tool = GroundTruth3D(gt.frames, gt.ids, gt.boxes, gt_xy_tool)
-    out["prediction"] = _prediction(tracks, gt_tool, frames, match, predictors or {})
-    if tracking:
-        from mtvideo.tracking.metrics import evaluate as track_metrics
 
-        boxes = tracks.boxes_xyxy.copy()
-        boxes[:, 2:] -= boxes[:, :2]
-        order = np.argsort(tool_gt_frames, kind="stable")
-        rows = MotRows(tool_gt_frames[order], tracks.ids[order], boxes[order], np.ones(len(order)))
-        s = track_metrics(gt.as_mot(), rows, tracks.path)
-        out["tracking"] = {
-            "HOTA": s.hota,
-            "IDF1": s.idf1,
-            "MOTA": s.mota,
-            "IDSW": s.id_switches,
-            "DetA": s.deta,
-            "AssA": s.assa,
-        }
-    return out
+
+def _tracking(tracks: ToolTracks, gt: GroundTruth3D, tool_gt_frames: np.ndarray) -> dict:
+    """HOTA, IDF1, MOTA and friends of the run's tracks against the ground truth's boxes."""
+    from mtvideo.tracking.metrics import evaluate as track_metrics
+
+    boxes = tracks.boxes_xyxy.copy()
+    boxes[:, 2:] -= boxes[:, :2]
+    order = np.argsort(tool_gt_frames, kind="stable")
+    rows = MotRows(tool_gt_frames[order], tracks.ids[order], boxes[order], np.ones(len(order)))
+    s = track_metrics(gt.as_mot(), rows, tracks.path)
+    return {
+        "HOTA": s.hota,
+        "IDF1": s.idf1,
+        "MOTA": s.mota,
+        "IDSW": s.id_switches,
+        "DetA": s.deta,
+        "AssA": s.assa,
+    }
 
 
 def _prediction(

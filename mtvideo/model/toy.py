@@ -46,6 +46,20 @@ def camera_rotation(heading: np.ndarray, pitch: np.ndarray) -> np.ndarray:
     return _rot_z(heading - np.pi / 2) @ level @ pitch_m
 
 
+def _toy_intrinsics(rng: np.random.Generator, n: int, W: int, H: int) -> np.ndarray:
+    """(n, 3, 3) pinhole intrinsics: focal lengths of 600-1100 px, the principal point within
+    about 10 px of the image centre."""
+    fx = rng.uniform(600, 1100, n)
+    K = np.zeros((n, 3, 3))
+    K[:, 0, 0], K[:, 1, 1] = fx, fx
+    K[:, 0, 2], K[:, 1, 2], K[:, 2, 2] = (
+        W / 2 + rng.normal(0, 10, n),
+        H / 2 + rng.normal(0, 10, n),
+        1,
+    )
+    return K
+
+
 def make_toy_dataset(
     n: int,
     seed: int = 0,
@@ -60,15 +74,9 @@ def make_toy_dataset(
     outside the image are marked invalid (keypoints zero)."""
     rng = np.random.default_rng(seed)
     T = seq_len
-    fx = rng.uniform(600, 1100, n)
     W, H = 1280, 720
-    K = np.zeros((n, 3, 3))
-    K[:, 0, 0], K[:, 1, 1] = fx, fx
-    K[:, 0, 2], K[:, 1, 2], K[:, 2, 2] = (
-        W / 2 + rng.normal(0, 10, n),
-        H / 2 + rng.normal(0, 10, n),
-        1,
-    )
+    K = _toy_intrinsics(rng, n, W, H)
+    fx = K[:, 0, 0]
     cam_h = rng.uniform(1.2, 2.0, n)
     pitch = np.deg2rad(rng.uniform(0, 8, n))
     ego_speed = rng.uniform(0, 1.5, n) * (rng.random(n) < 0.5) * ego_motion

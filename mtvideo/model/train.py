@@ -118,16 +118,7 @@ def train(
     ``history`` (earlier stages) + this stage's entry. ``on_batch(done, total)`` and
     ``on_epoch(log)`` report progress.
     """
-    if stage not in STAGES:
-        raise InputError(f"unknown stage {stage!r}; use one of {', '.join(STAGES)}")
-    s = settings or STAGE_DEFAULTS[stage]
-    if stage == "joint" and s.target != "truth":
-        s = replace(s, target="truth")
-    if s.target not in ("estimated", "truth"):
-        raise InputError(f"unknown target {s.target!r}; use estimated or truth")
-    for name in ("clean_fraction", "occlude_fraction", "sparse_fraction"):
-        if not 0.0 <= getattr(s, name) <= 1.0:
-            raise InputError(f"{name} must be in [0, 1], got {getattr(s, name)}")
+    s = _stage_settings(stage, settings)
     torch.manual_seed(s.seed)
     gen = torch.Generator().manual_seed(s.seed)
     dev = model.device
@@ -148,81 +139,17 @@ def train(
     provenance.setdefault("train", train_data.source)
     provenance.setdefault("val", val_data.source)
     provenance.update(n_train=len(train_data), n_val=len(val_data))
-
-    params_loc = list(model.localizer.parameters())
-    params_pred = list(model.predictor.parameters())
-    opts = []
-    if stage == "localizer":
-        opts.append((torch.optim.Adam(params_loc, lr=s.lr), params_loc))
-    elif stage == "predictor":
-        opts.append((torch.optim.Adam(params_pred, lr=s.lr), params_pred))
-    else:
-        opts.append((torch.optim.Adam(params_loc, lr=s.lr_localizer), params_loc))
-        opts.append((torch.optim.Adam(params_pred, lr=s.lr), params_pred))
-    if stage != "localizer" and not params_pred:
-        raise InputError(f"the {model.predictor_kind} predictor has nothing to train")
-
-    frozen_world = None
-    if stage == "predictor":  # the frozen localizer's estimates never change: compute them once
-        frozen_world, _ = localize_prepared(model, ptr)
-        frozen_world = frozen_world.to(dev)
-
-    def validate() -> float:
-        if stage == "localizer":
-            bev = localization_errors(model, pval)[0]
-            return float(np.mean(bev))
-        ade, _, _ = prediction_errors(model, pval, obs, pred)
-        return float(np.mean(ade))
+    epochs = _Epochs(model, stage, s, ptr, rule, gen, _optimizers(model, stage, s))
 
     result = TrainResult(stage, metric_name, best_epoch=-1, best_metric=math.inf)
     best_state = copy.deepcopy(model.state_dict())
-    n_batches = math.ceil(len(idx_train) / s.batch_size)
     seen, train_time = 0, 0.0
     for epoch in range(s.epochs):
         t0 = time.perf_counter()
-        model.localizer.train(stage != "predictor")
-        model.predictor.train(stage != "localizer")
-        order = idx_train[torch.randperm(len(idx_train), generator=gen)]
-        total, count = 0.0, 0
-        for b in range(n_batches):
-            bi = order[b * s.batch_size : (b + 1) * s.batch_size].to(dev)
-            x, det, tgt = ptr.batch(bi)
-            if rule:
-                x = ptr.ruled(bi, _draw_thresholds(rule, len(bi), gen).to(dev))
-            if s.occlude_fraction > 0 and stage != "predictor":
-                x = ptr.occluded(bi, x, s.occlude_fraction, gen)
-            if s.sparse_fraction > 0 and stage != "predictor":
-                x = ptr.sparsified(bi, x, s.sparse_fraction, gen)
-            clean = None
-            if stage != "localizer" and s.clean_fraction > 0:
-                draw = torch.rand(len(bi), generator=gen).to(dev) < s.clean_fraction
-                clean = draw & tgt.has_truth[:, :obs].all(1)
-            for opt, _ in opts:
-                opt.zero_grad(set_to_none=True)
-            if stage == "localizer":
-                loss, _, _ = localization_loss(
-                    model.localizer(x, det), tgt, s.lambda_dir, s.min_displacement
-                )
-            elif stage == "predictor":
-                loss = _traj_loss(model, frozen_world[bi], tgt, det, obs, pred, s.target, clean)
-            else:
-                raw, world = model.localize_world(x, det, tgt.R_world_from_cam, tgt.cam_center)
-                loss_loc, _, _ = localization_loss(raw, tgt, s.lambda_dir, s.min_displacement)
-                loss_traj = _traj_loss(model, world, tgt, det, obs, pred, "truth", clean)
-                loss = s.w_loc * loss_loc + s.w_traj * loss_traj
-            if not torch.isfinite(loss):
-                raise FloatingPointError(f"non-finite loss at epoch {epoch}, batch {b}")
-            loss.backward()
-            for opt, params in opts:
-                torch.nn.utils.clip_grad_norm_(params, s.max_grad_norm)
-                opt.step()
-            total += loss.detach().item() * len(bi)
-            count += len(bi)
-            if on_batch:
-                on_batch(b + 1, n_batches)
+        total, count = epochs.run(epoch, idx_train, on_batch)
         train_time += time.perf_counter() - t0
         seen += count
-        metric = validate()
+        metric = _validate(model, stage, pval)
         improved = metric < result.best_metric
         if improved:
             result.best_metric, result.best_epoch = metric, epoch
@@ -241,6 +168,111 @@ def train(
     if checkpoint is not None and result.best_epoch >= 0:
         save_checkpoint(checkpoint, model, [*(history or []), result.history_entry(s, provenance)])
     return result
+
+
+def _stage_settings(stage: str, settings: TrainSettings | None) -> TrainSettings:
+    """The stage's settings (its defaults if None), checked; the joint stage trains on truth."""
+    if stage not in STAGES:
+        raise InputError(f"unknown stage {stage!r}; use one of {', '.join(STAGES)}")
+    s = settings or STAGE_DEFAULTS[stage]
+    if stage == "joint" and s.target != "truth":
+        s = replace(s, target="truth")
+    if s.target not in ("estimated", "truth"):
+        raise InputError(f"unknown target {s.target!r}; use estimated or truth")
+    for name in ("clean_fraction", "occlude_fraction", "sparse_fraction"):
+        if not 0.0 <= getattr(s, name) <= 1.0:
+            raise InputError(f"{name} must be in [0, 1], got {getattr(s, name)}")
+    return s
+
+
+def _optimizers(model, stage: str, s: TrainSettings) -> list[tuple[torch.optim.Optimizer, list]]:
+    """(optimizer, its parameters) for the parts ``stage`` trains."""
+    params_loc = list(model.localizer.parameters())
+    params_pred = list(model.predictor.parameters())
+    opts = []
+    if stage == "localizer":
+        opts.append((torch.optim.Adam(params_loc, lr=s.lr), params_loc))
+    elif stage == "predictor":
+        opts.append((torch.optim.Adam(params_pred, lr=s.lr), params_pred))
+    else:
+        opts.append((torch.optim.Adam(params_loc, lr=s.lr_localizer), params_loc))
+        opts.append((torch.optim.Adam(params_pred, lr=s.lr), params_pred))
+    if stage != "localizer" and not params_pred:
+        raise InputError(f"the {model.predictor_kind} predictor has nothing to train")
+    return opts
+
+
+def _validate(model, stage: str, pval) -> float:
+    """The stage's validation metric: localization or prediction ADE (m)."""
+    if stage == "localizer":
+        bev = localization_errors(model, pval)[0]
+        return float(np.mean(bev))
+    ade, _, _ = prediction_errors(model, pval, model.obs_len, model.pred_len)
+    return float(np.mean(ade))
+
+
+class _Epochs:
+    """The training epochs of one stage: batches drawn from one generator, augmented, stepped."""
+
+    def __init__(self, model, stage: str, s: TrainSettings, ptr, rule, gen, opts) -> None:
+        self.model, self.stage, self.s, self.ptr = model, stage, s, ptr
+        self.rule, self.gen, self.opts = rule, gen, opts
+        self.frozen_world = None
+        if stage == "predictor":  # the frozen localizer's estimates never change: compute once
+            frozen_world, _ = localize_prepared(model, ptr)
+            self.frozen_world = frozen_world.to(model.device)
+
+    def run(self, epoch: int, idx_train: torch.Tensor, on_batch) -> tuple[float, int]:
+        """One epoch over ``idx_train`` in a fresh order; the summed loss and the count."""
+        model, stage, s = self.model, self.stage, self.s
+        model.localizer.train(stage != "predictor")
+        model.predictor.train(stage != "localizer")
+        order = idx_train[torch.randperm(len(idx_train), generator=self.gen)]
+        n_batches = math.ceil(len(idx_train) / s.batch_size)
+        total, count = 0.0, 0
+        for b in range(n_batches):
+            bi = order[b * s.batch_size : (b + 1) * s.batch_size].to(model.device)
+            loss = self._loss(bi)
+            if not torch.isfinite(loss):
+                raise FloatingPointError(f"non-finite loss at epoch {epoch}, batch {b}")
+            loss.backward()
+            for opt, params in self.opts:
+                torch.nn.utils.clip_grad_norm_(params, s.max_grad_norm)
+                opt.step()
+            total += loss.detach().item() * len(bi)
+            count += len(bi)
+            if on_batch:
+                on_batch(b + 1, n_batches)
+        return total, count
+
+    def _loss(self, bi: torch.Tensor) -> torch.Tensor:
+        """The batch ``bi``'s loss, its inputs augmented as the settings say (gradients zeroed)."""
+        model, stage, s, ptr, gen = self.model, self.stage, self.s, self.ptr, self.gen
+        dev, obs, pred = model.device, model.obs_len, model.pred_len
+        x, det, tgt = ptr.batch(bi)
+        if self.rule:
+            x = ptr.ruled(bi, _draw_thresholds(self.rule, len(bi), gen).to(dev))
+        if s.occlude_fraction > 0 and stage != "predictor":
+            x = ptr.occluded(bi, x, s.occlude_fraction, gen)
+        if s.sparse_fraction > 0 and stage != "predictor":
+            x = ptr.sparsified(bi, x, s.sparse_fraction, gen)
+        clean = None
+        if stage != "localizer" and s.clean_fraction > 0:
+            draw = torch.rand(len(bi), generator=gen).to(dev) < s.clean_fraction
+            clean = draw & tgt.has_truth[:, :obs].all(1)
+        for opt, _ in self.opts:
+            opt.zero_grad(set_to_none=True)
+        if stage == "localizer":
+            loss, _, _ = localization_loss(
+                model.localizer(x, det), tgt, s.lambda_dir, s.min_displacement
+            )
+            return loss
+        if stage == "predictor":
+            return _traj_loss(model, self.frozen_world[bi], tgt, det, obs, pred, s.target, clean)
+        raw, world = model.localize_world(x, det, tgt.R_world_from_cam, tgt.cam_center)
+        loss_loc, _, _ = localization_loss(raw, tgt, s.lambda_dir, s.min_displacement)
+        loss_traj = _traj_loss(model, world, tgt, det, obs, pred, "truth", clean)
+        return s.w_loc * loss_loc + s.w_traj * loss_traj
 
 
 def _traj_loss(
