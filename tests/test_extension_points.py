@@ -197,3 +197,14 @@ def test_backend_without_threshold_is_refused():
 
     with pytest.raises(TypeError, match="model_keypoint_threshold"):
         backend_class("vague")
+
+
+def test_the_offline_completion_takes_a_tracker_that_reports_its_matches():
+    """Deep OC-SORT names ``matches`` and ``min_hits`` (``OfflineTracker``) and gets the offline
+    completion; the toy IoU tracker is a plain ``Tracker`` and its frames go straight through."""
+    from mtvideo.tracking.registry import DeepOCSortTracker, OfflineTracker, Tracker
+
+    deep = DeepOCSortTracker(7.0, appearance=False, cmc=False, min_hits=2)
+    assert isinstance(deep, OfflineTracker) and deep.min_hits == 2
+    toy = IouTracker(7.0)
+    assert isinstance(toy, Tracker) and not isinstance(toy, OfflineTracker)
