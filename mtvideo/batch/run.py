@@ -126,13 +126,14 @@ def _complete_ones(
     ``force``), and the indices of the others, to run."""
     results: list[JobResult | None] = [None] * len(found)
     todo: list[int] = []
+    inputs = settings.input_digests()  # the input files' hashes, as each manifest records them
     for i, job in enumerate(found):
         out_dir = out_root / job.rel.parent
         summary = output_paths(job.path, settings.with_output_dir(out_dir))["summary"]
         if force:
             complete, why = False, "forced"
         else:
-            complete, why = is_complete(manifest_path(summary), job.path, sha, versions)
+            complete, why = is_complete(manifest_path(summary), job.path, sha, versions, inputs)
         if complete:
             results[i] = JobResult(job.name, "skipped", output_dir=str(out_dir))
             _fill_counts(results[i], summary)

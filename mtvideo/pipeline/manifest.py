@@ -2,16 +2,18 @@
 
 The manifest (``<stem>.manifest.json``) is the last file of a video's output set (see
 :mod:`mtvideo.pipeline.outputs`). It records the input's size and SHA-256, a hash of the settings
-that change the outputs, the versions involved and each output's size. A re-run skips a video only
-when all of that still matches; anything else (changed input, other settings, new version, an
-output missing or of another size, no manifest because the run was interrupted) is redone.
+that change the outputs, the SHA-256 of every other input file that decides them (poses, camera,
+pose weights, model checkpoint: ``ProcessSettings.input_files``), the versions involved and each
+output's size. A re-run skips a video only when all of that still matches; anything else (changed
+input, other settings, an edited or swapped input file, new version, an output missing or of
+another size, no manifest because the run was interrupted) is redone.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -21,19 +23,13 @@ from mtvideo.io_utils import file_digest
 if TYPE_CHECKING:
     from mtvideo.pipeline.settings import ProcessSettings
 
-MANIFEST_VERSION = 1
+MANIFEST_VERSION = 2  # 2: the input files' hashes
 
 
 def versions_for(settings: ProcessSettings) -> dict:
-    """Versions that make outputs differ: mtvideo, the MonoTransmotion weights, the pose backend."""
-    from mtvideo.paths import PACKAGE_WEIGHTS
-
-    model = settings.model.checkpoint
-    if model is None:
-        shipped = sorted(PACKAGE_WEIGHTS.glob("*.pt")) if PACKAGE_WEIGHTS.is_dir() else []
-        model = shipped[0] if shipped else None
-    model_sha = file_digest(Path(model)) if model is not None and Path(model).is_file() else None
-    return {"mtvideo": __version__, "model_sha256": model_sha, "pose": settings.pose.backend}
+    """Versions that make outputs differ: mtvideo and the pose backend (the weights of the
+    networks are input files, hashed by ``settings.input_digests()``)."""
+    return {"mtvideo": __version__, "pose": settings.pose.backend}
 
 
 def settings_hash(settings: dict) -> str:
@@ -49,6 +45,7 @@ class Manifest:
     settings_sha256: str
     versions: dict
     outputs: dict  # file name -> size in bytes
+    input_files: dict = field(default_factory=dict)  # name -> {"path", "sha256"}
 
     def to_json(self) -> dict:
         return {
@@ -58,6 +55,7 @@ class Manifest:
             "settings_sha256": self.settings_sha256,
             "versions": self.versions,
             "outputs": self.outputs,
+            "input_files": self.input_files,
         }
 
 
@@ -65,8 +63,21 @@ def manifest_path(summary_path: Path) -> Path:
     return summary_path.with_name(summary_path.name.replace(".summary.json", ".manifest.json"))
 
 
-def is_complete(path: Path, video: Path, settings_sha256: str, versions: dict) -> tuple[bool, str]:
-    """Whether the outputs recorded by the manifest at ``path`` are complete and current."""
+def input_files_record(settings: ProcessSettings) -> dict:
+    """What the manifest records of each input file: its path and SHA-256."""
+    files, digests = settings.input_files(), settings.input_digests()
+    return {name: {"path": str(path), "sha256": digests[name]} for name, path in files.items()}
+
+
+def is_complete(
+    path: Path,
+    video: Path,
+    settings_sha256: str,
+    versions: dict,
+    inputs: dict[str, str | None] | None = None,
+) -> tuple[bool, str]:
+    """Whether the outputs recorded by the manifest at ``path`` are complete and current.
+    ``inputs`` are the input files' digests now (``ProcessSettings.input_digests``)."""
     if not path.is_file():
         return False, "no manifest"
     try:
@@ -79,6 +90,10 @@ def is_complete(path: Path, video: Path, settings_sha256: str, versions: dict) -
         return False, "settings changed"
     if data.get("versions") != versions:
         return False, "versions changed"
+    recorded = {k: (v or {}).get("sha256") for k, v in (data.get("input_files") or {}).items()}
+    for name in sorted(set(recorded) | set(inputs or {})):
+        if recorded.get(name) != (inputs or {}).get(name):
+            return False, f"input file {name} changed"
     try:
         size = video.stat().st_size
     except OSError:

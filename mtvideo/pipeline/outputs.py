@@ -46,7 +46,8 @@ def outputs_current(video: str | Path, settings: ProcessSettings) -> tuple[bool,
 
     manifest = all_output_paths(video, settings)["manifest"]
     sha = settings_hash(settings.manifest_dict())
-    return is_complete(manifest, Path(video), sha, versions_for(settings))
+    versions = versions_for(settings)
+    return is_complete(manifest, Path(video), sha, versions, settings.input_digests())
 
 
 def check_output_folder(folder: Path) -> None:

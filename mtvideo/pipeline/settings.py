@@ -222,13 +222,33 @@ class ProcessSettings:
         return replace(self, output=replace(self.output, dir=folder))
 
     def manifest_dict(self) -> dict:
-        """The settings that change the outputs (not where they go), with the camera file's
-        content hash, so an edited camera file redoes the video."""
+        """The settings that change the outputs (not where they go). The content of the files
+        they name is recorded apart, by :meth:`input_files`."""
         out = self.as_dict()
         out["output"].pop("dir", None)
         out.pop("extra", None)
-        if self.camera.file is not None and Path(self.camera.file).is_file():
-            out["camera"]["file_sha256"] = file_digest(Path(self.camera.file))
+        return out
+
+    def input_files(self) -> dict[str, Path]:
+        """Every file besides the video whose content decides the outputs, by name. The manifest
+        records each one's SHA-256, so an edited or swapped file redoes the video even at the same
+        path: adding an input is one line here."""
+        files = {
+            "poses": self.pose.poses_file,
+            "camera": self.camera.file,
+            "pose_weights": None if self.pose.poses_file else _pose_weights(self.pose),
+            "model": self.model.checkpoint or _shipped_model(),
+        }
+        return {name: Path(path) for name, path in files.items() if path is not None}
+
+    def input_digests(self) -> dict[str, str | None]:
+        """SHA-256 of each of :meth:`input_files` (None for a file that cannot be read)."""
+        out: dict[str, str | None] = {}
+        for name, path in self.input_files().items():
+            try:
+                out[name] = file_digest(path)
+            except OSError:
+                out[name] = None
         return out
 
     def as_dict(self) -> dict:
@@ -269,3 +289,24 @@ def from_plain(kind: Any, value: Any) -> Any:
     if get_origin(kind) is tuple:
         return tuple(value)
     return value
+
+
+def _pose_weights(pose: PoseSettings) -> Path | None:
+    """The local weights file the pose backend loads: ``--checkpoint`` when it is a file (an
+    OpenPifpaf release name is not), else the installed YOLO weights for ``yolo`` and ``auto``."""
+    if pose.checkpoint is not None:
+        path = Path(pose.checkpoint).expanduser()
+        return path if path.is_file() else None
+    if pose.backend in ("yolo", "auto"):
+        from mtvideo.pose.weights import default_yolo_weights
+
+        path = default_yolo_weights()
+        return path if path.is_file() else None
+    return None
+
+
+def _shipped_model() -> Path | None:
+    from mtvideo.paths import PACKAGE_WEIGHTS
+
+    shipped = sorted(PACKAGE_WEIGHTS.glob("*.pt")) if PACKAGE_WEIGHTS.is_dir() else []
+    return shipped[0] if shipped else None

@@ -1,8 +1,9 @@
 """``<stem>.manifest.json``, the last file of a set: what makes a finished output set reusable.
 
-It records the input's size and SHA-256, the hash of the settings that change the outputs, the
-versions involved and each output's size (see :mod:`mtvideo.pipeline.manifest`); single-file and
-folder runs both skip a video whose manifest still matches.
+It records the input's size and SHA-256, those of the other input files, the hash of the
+settings that change the outputs, the versions involved and each output's size (see
+:mod:`mtvideo.pipeline.manifest`); single-file and folder runs both skip a video whose manifest
+still matches.
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ import json
 from pathlib import Path
 
 from mtvideo.io_utils import file_digest
-from mtvideo.pipeline.manifest import Manifest, settings_hash, versions_for
+from mtvideo.pipeline.manifest import Manifest, input_files_record, settings_hash, versions_for
 from mtvideo.pipeline.sinks.base import RunContext, RunRecord
 from mtvideo.pipeline.sinks.files import FinalFileSink
 
@@ -31,6 +32,7 @@ def open_manifest(path: Path, ctx: RunContext) -> FinalFileSink:
             settings_sha256=settings_hash(settings.manifest_dict()),
             versions=versions_for(settings),
             outputs=outputs,
+            input_files=input_files_record(settings),
         )
         with open(tmp, "w", encoding="utf-8") as fh:
             json.dump(manifest.to_json(), fh, indent=2, sort_keys=True)
