@@ -190,8 +190,15 @@ class Camera:
             height = _number(data, "height_m", path)
             if height <= 0:
                 raise InputError("key 'height_m' must be > 0", path)
-            pitch = _number(data, "pitch_deg", path, default=0.0)
-            roll = _number(data, "roll_deg", path, default=0.0)
+            for key in ("pitch_deg", "roll_deg"):  # a missing one is not silently level
+                if key not in data:
+                    raise InputError(
+                        f"missing key '{key}': a simple pose needs 'height_m', 'pitch_deg' and "
+                        f"'roll_deg' (write \"{key}\": 0 for a level camera)",
+                        path,
+                    )
+            pitch = _number(data, "pitch_deg", path)
+            roll = _number(data, "roll_deg", path)
             if not -90 < pitch < 90:
                 raise InputError("key 'pitch_deg' must lie between -90 and 90", path)
             R = _rotation_level(pitch, roll)

@@ -32,7 +32,7 @@ def test_example_calibration_geometry(example_camera):
 def test_simple_pose_pitch_and_height(tmp_path):
     path = tmp_path / "cam.json"
     path.write_text(json.dumps({"K": [[800, 0, 320], [0, 800, 240], [0, 0, 1]],
-                                "height_m": 5.0, "pitch_deg": 20.0}))  # fmt: skip
+                                "height_m": 5.0, "pitch_deg": 20.0, "roll_deg": 0.0}))  # fmt: skip
     cam = Camera.from_file(path)
     # the principal point looks at the ground at h / tan(pitch) ahead, on the Y axis
     ground, ok = cam.ground_point(np.array([[320.0, 240.0]]))
@@ -91,7 +91,7 @@ def test_an_estimated_camera_file_carries_its_spread(tmp_path, example_camera):
     path = tmp_path / "cam.json"
     uncertainty = {"pitch_deg_std": 2.0, "height_m_std": 0.5, "focal_px_std": 80.0,
                    "pitch_deg_68": [14.0, 18.0], "n_people": 9}  # fmt: skip
-    path.write_text(json.dumps({"K": K, "height_m": 5.0, "pitch_deg": 20.0,
+    path.write_text(json.dumps({"K": K, "height_m": 5.0, "pitch_deg": 20.0, "roll_deg": 0.0,
                                 "uncertainty": uncertainty}))  # fmt: skip
     cam = Camera.from_file(path)
     assert cam.extra == pytest.approx(
@@ -100,7 +100,17 @@ def test_an_estimated_camera_file_carries_its_spread(tmp_path, example_camera):
     assert Camera.from_file(example_camera).extra == {}
     # a spread that is not known (null) counts as 0
     uncertainty.update(focal_px_std=None)
-    path.write_text(json.dumps({"K": K, "height_m": 5.0, "uncertainty": uncertainty}))
+    path.write_text(
+        json.dumps(
+            {
+                "K": K,
+                "height_m": 5.0,
+                "pitch_deg": 20.0,
+                "roll_deg": 0.0,
+                "uncertainty": uncertainty,
+            }
+        )
+    )
     assert Camera.from_file(path).extra["focal_rel_std"] == 0.0
 
 
@@ -114,7 +124,17 @@ def test_an_estimated_camera_file_carries_its_spread(tmp_path, example_camera):
 )
 def test_bad_uncertainty_names_the_key(tmp_path, uncertainty, message):
     path = tmp_path / "cam.json"
-    path.write_text(json.dumps({"K": K, "height_m": 5.0, "uncertainty": uncertainty}))
+    path.write_text(
+        json.dumps(
+            {
+                "K": K,
+                "height_m": 5.0,
+                "pitch_deg": 20.0,
+                "roll_deg": 0.0,
+                "uncertainty": uncertainty,
+            }
+        )
+    )
     with pytest.raises(InputError, match=message):
         Camera.from_file(path)
 
