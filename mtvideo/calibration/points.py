@@ -22,6 +22,9 @@ from mtvideo.errors import InputError
 
 MIN_POINTS = 4
 _COLUMNS = ("u", "v", "x_m", "y_m")
+#: a fit whose reprojection RMS is above this is refused: measured points fit the example clip's
+#: camera to 0.23 px, a single sign typo among its 6 points gives 12-1e9 px
+MAX_RMS_PX = 3.0
 
 
 def read_points(path: str | Path) -> np.ndarray:
@@ -136,6 +139,45 @@ def calibrate_from_points(
     )
     proj, _ = cam.project(obj)
     return PointsCalibration(cam, np.linalg.norm(proj - uv, axis=1), how)
+
+
+def _point(pts: np.ndarray, i: int) -> str:
+    u, v, x, y = (float(c) for c in pts[i])
+    return f"point {i + 1} (u={u:g}, v={v:g}, x_m={x:g}, y_m={y:g})"
+
+
+def check_points_in_image(pts: np.ndarray, image_size: tuple[int, int], path: Path) -> None:
+    """Refuse points outside the video's image, naming the farthest one."""
+    w, h = image_size
+    uv = np.asarray(pts, dtype=np.float64)[:, :2]
+    outside = np.maximum(np.maximum(-uv, uv - [w, h]), 0.0).max(axis=1)
+    if outside.max() > 0:
+        worst = int(np.argmax(outside))
+        raise InputError(
+            f"{_point(pts, worst)} lies outside the {w}x{h} image; u, v are pixels in the video",
+            path,
+        )
+
+
+def check_fit(result: PointsCalibration, pts: np.ndarray, path: Path) -> None:
+    """Refuse a fit that cannot be a measured camera: reprojection RMS above
+    :data:`MAX_RMS_PX` or a camera on or below the ground; names the worst-fitting point."""
+    worst = _point(pts, int(np.argmax(result.errors_px)))
+    error = float(result.errors_px.max())
+    z = float(result.camera.center_world[2])
+    if not math.isfinite(result.rms_px) or result.rms_px > MAX_RMS_PX:
+        raise InputError(
+            f"the fit reprojects the points with {result.rms_px:.3g} px RMS (at most "
+            f"{MAX_RMS_PX:g} px are accepted); worst {worst}, {error:.3g} px off: check its "
+            "numbers and signs",
+            path,
+        )
+    if z <= 0:
+        raise InputError(
+            f"the fit puts the camera at Z = {z:.3g} m, on or below the ground: are x_m or y_m "
+            f"mirrored (x, y, up must be right-handed)? worst {worst}, {error:.3g} px off",
+            path,
+        )
 
 
 def _pnp(uv: np.ndarray, obj: np.ndarray, K: np.ndarray, dist: np.ndarray | None):

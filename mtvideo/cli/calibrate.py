@@ -116,12 +116,18 @@ def _calibrate_from_points(
     """``calibrate --points``: solve the camera from measured ground points, write it and its
     check image."""
     from mtvideo.calibration.check_image import draw_check_image, write_png
-    from mtvideo.calibration.points import calibrate_from_points, read_points
+    from mtvideo.calibration.points import (
+        calibrate_from_points,
+        check_fit,
+        check_points_in_image,
+        read_points,
+    )
     from mtvideo.cli.console import console
     from mtvideo.io_utils import atomic_open
 
     pts = read_points(points)
     image, size = _middle_frame(video, fps, start, end)
+    check_points_in_image(pts, size, points)
     K = dist = None
     if camera is not None:
         from mtvideo.camera import Camera
@@ -129,6 +135,7 @@ def _calibrate_from_points(
         cam_file = Camera.from_file(camera, size)
         K, dist = cam_file.K, cam_file.dist
     result = calibrate_from_points(pts, size, K, dist, source=f"points {points.name}")
+    check_fit(result, pts, points)
     _write_json(atomic_open, output, result.to_json())
     write_png(png, draw_check_image(image, result.camera, points=pts))
     console.print(_points_table(result))
