@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 
-from mtvideo.errors import InputError, ResourceError
+from mtvideo.errors import InputError
 from mtvideo.pose.base import (
     PoseEstimator,
     backend_class,
@@ -85,5 +85,5 @@ def test_devices():
     with pytest.raises(InputError, match="--device must be"):
         resolve_device("gpu")
     if not torch.cuda.is_available():
-        with pytest.raises(ResourceError, match="CUDA is not available"):
+        with pytest.raises(InputError, match="CUDA is not available"):
             resolve_device("cuda")

@@ -1,5 +1,5 @@
 """Issue 13, items 3 and 4: bad options and files are refused in one line naming the option, file
-or key (exit 2; 1 for a device this machine lacks), before any model loads; nothing is accepted
+or key (exit 2, also for a device this machine lacks), before any model loads; nothing is accepted
 silently. Every case here printed a traceback or ran to the end on the code before the fix."""
 
 from __future__ import annotations
@@ -72,7 +72,7 @@ def test_process_device_cuda_without_gpu(example_clip, tmp_path, monkeypatch):
 
     monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
     result, out = _process(example_clip, tmp_path, "--device", "cuda")
-    assert result.exit_code == 1, result.output
+    assert result.exit_code == 2, result.output  # a usage error (issue 26)
     line = _one_error_line(result)
     assert "--device cuda: CUDA is not available here; use --device cpu or auto" in line
     assert not out.exists() or list(out.iterdir()) == []

@@ -12,7 +12,7 @@ from rich.table import Table
 from mtvideo.cli.console import INTERRUPTED_EXIT, console, err_console, progress_bar
 from mtvideo.cli.dataclass_options import options_from
 from mtvideo.cli.process_options import PROCESS_OPTIONS
-from mtvideo.errors import MtvideoError
+from mtvideo.errors import InputError, MtvideoError
 from mtvideo.pipeline.settings import ProcessSettings
 
 
@@ -29,7 +29,13 @@ def process(
     scheduler: Annotated[
         str | None, typer.Option(help="Dask scheduler address, with --executor dask.")
     ] = None,
-    force: Annotated[bool, typer.Option(help="Redo videos whose outputs are complete.")] = False,
+    force: Annotated[
+        bool,
+        typer.Option(
+            help="Redo videos whose outputs are complete; use poses made from another video; "
+            "replace outputs of another input with the same stem."
+        ),
+    ] = False,
 ) -> None:
     """Turn videos into per-frame metric trajectories, an annotated MP4 and a BEV plot.
 
@@ -41,6 +47,8 @@ def process(
     from mtvideo.batch.run import check_jobs
 
     check_jobs(jobs)
+    if scheduler is not None and executor != "dask":
+        raise InputError(f"--scheduler is only used with --executor dask, not {executor!r}")
     output = settings.output.dir
     single = (
         len(videos) == 1
@@ -89,7 +97,7 @@ def _process_one(path: Path, settings: ProcessSettings, force: bool) -> None:
         bar.update(task, completed=done, total=total, fps=rate)
 
     try:
-        results.append(process_video(path, settings, None, on_progress))
+        results.append(process_video(path, settings, None, on_progress, force))
     except BaseException:
         bar.live.transient = True  # the error or "interrupted" line is all that stays
         raise

@@ -46,6 +46,7 @@ class Manifest:
     versions: dict
     outputs: dict  # file name -> size in bytes
     input_files: dict = field(default_factory=dict)  # name -> {"path", "sha256"}
+    input_name: str = ""  # the video's file name: another input of the same stem is refused
 
     def to_json(self) -> dict:
         return {
@@ -56,6 +57,7 @@ class Manifest:
             "versions": self.versions,
             "outputs": self.outputs,
             "input_files": self.input_files,
+            "input_name": self.input_name,
         }
 
 
@@ -86,6 +88,8 @@ def is_complete(
         return False, "unreadable manifest"
     if data.get("manifest_version") != MANIFEST_VERSION:
         return False, "old manifest"
+    if data.get("input_name", video.name) != video.name:
+        return False, f"outputs of another input, {data.get('input_name')}"
     if data.get("settings_sha256") != settings_sha256:
         return False, "settings changed"
     if data.get("versions") != versions:

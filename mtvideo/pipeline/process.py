@@ -23,8 +23,9 @@ from mtvideo.errors import InputError
 from mtvideo.pipeline.background import ReadAhead, quick_gil_handover
 from mtvideo.pipeline.containers import Trajectories
 from mtvideo.pipeline.history import TrackHistory
+from mtvideo.pipeline.input_checks import check_name_length, check_poses_video, check_stem_clash
 from mtvideo.pipeline.localize import GroundHistory, TrajectoryStage
-from mtvideo.pipeline.outputs import OutputSet, output_paths
+from mtvideo.pipeline.outputs import OutputSet, all_output_paths, output_folder, output_paths
 from mtvideo.pipeline.pose_sources import (
     EstimatorSource,
     PosesFileSource,
@@ -237,6 +238,7 @@ def process_video(
     settings: ProcessSettings | None = None,
     models: Models | None = None,
     progress: Callable[[int, int], None] | None = None,
+    force: bool = False,
 ) -> ProcessResult:
     """Run the whole job on one video and write its outputs as one set (all or nothing).
 
@@ -245,12 +247,15 @@ def process_video(
         settings: see :class:`ProcessSettings`.
         models: preloaded networks (batch runs reuse them); loaded from ``settings`` if None.
         progress: called as ``progress(frames_done, frames_total)`` after each frame.
+        force: use a poses file made from another video, and replace an output set that another
+            input of the same stem wrote (:mod:`mtvideo.pipeline.input_checks`).
     """
     settings, video, t_start = settings or ProcessSettings(), Path(video), time.perf_counter()
     reader = VideoReader(video, fps=settings.fps, start_s=settings.start_s, end_s=settings.end_s)
     if settings.camera.file is not None:  # a bad camera file is refused before models load
         Camera.from_file(settings.camera.file, image_size=reader.size)
     check_tracker_name(settings.tracker.name)  # and an unknown tracker
+    check_inputs(video, settings, force)
     outputs = OutputSet(video, settings)
     total = reader.expected_frames()
     if total == 0:
@@ -292,6 +297,14 @@ def process_video(
             outputs.commit(lambda: summarise(run, outputs))
     s, c = outputs.summary, run.counts
     return ProcessResult(video, outputs.paths, c.frames, len(c.spans), c.rows, s["wall_time_s"], s)
+
+
+def check_inputs(video: Path, settings: ProcessSettings, force: bool) -> None:
+    """The checks of :mod:`mtvideo.pipeline.input_checks`, before any model loads."""
+    check_name_length(video, output_folder(video, settings))
+    check_stem_clash(video, all_output_paths(video, settings)["manifest"], force)
+    if settings.pose.poses_file is not None:
+        check_poses_video(settings.pose.poses_file, video, force)
 
 
 #: frames the pose thread may run ahead of the tracker (each holds one decoded image)

@@ -90,6 +90,13 @@ class TrackerSettings:
         own = sorted(set(OWN_TRACKER_OPTIONS) & set(self.options))
         if own:
             raise InputError(f"--tracker-option {own[0]}: use --{own[0].replace('_', '-')}")
+        if self.name == "deepocsort":  # refused here, before any frame, not by the tracker
+            from mtvideo.tracking.config import check_tracker_options
+
+            try:
+                check_tracker_options(self.kwargs())
+            except ValueError as exc:
+                raise InputError(f"--tracker-option {exc}") from None
         if not 0.0 <= self.interpolate_gap_s <= 10.0:
             raise InputError(
                 f"--interpolate-gap must be in [0, 10] s, got {self.interpolate_gap_s}"

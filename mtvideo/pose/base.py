@@ -13,7 +13,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from mtvideo.errors import InputError, ResourceError
+from mtvideo.errors import InputError
 from mtvideo.plugins import check_target, load_target, with_entry_points
 from mtvideo.pose.types import Person
 
@@ -70,7 +70,8 @@ def check_frame(frame_rgb: np.ndarray) -> np.ndarray:
 def resolve_device(device: str = "auto") -> Any:
     """The ``torch.device`` for ``device``: ``"auto"`` is CUDA when available, else CPU.
 
-    ``"cuda"`` on a machine without a GPU raises :class:`ResourceError`.
+    ``"cuda"`` on a machine without a GPU raises :class:`InputError`: the option cannot be used
+    here, a usage error (exit 2) like any other bad option value.
     """
     import torch
 
@@ -81,7 +82,7 @@ def resolve_device(device: str = "auto") -> Any:
         return torch.device("cpu")
     if text == "cuda" or text.startswith("cuda:"):
         if not torch.cuda.is_available():
-            raise ResourceError(
+            raise InputError(
                 f"--device {device}: CUDA is not available here; use --device cpu or auto"
             )
         return torch.device(text)

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, fields
+from typing import Any
 
 
 @dataclass(frozen=True)
@@ -56,24 +58,13 @@ class TrackerConfig:
     cmc_min_inliers: int = 10
 
     def __post_init__(self) -> None:
-        checks = {
-            "det_thresh": 0.0 <= self.det_thresh < 1.0,
-            "max_age": self.max_age >= 0,
-            "max_age_s": self.max_age_s is None or self.max_age_s >= 0,
-            "min_hits": self.min_hits >= 0,
-            "iou_threshold": 0.0 <= self.iou_threshold <= 1.0,
-            "delta_t": self.delta_t >= 1,
-            "inertia": self.inertia >= 0,
-            "w_association_emb": self.w_association_emb >= 0,
-            "alpha_fixed_emb": 0.0 <= self.alpha_fixed_emb <= 1.0,
-            "aw_param": self.aw_param >= 0,
-            "cmc_downscale": self.cmc_downscale >= 1.0,
-            "cmc_min_inliers": self.cmc_min_inliers >= 3,
-        }
-        bad = [name for name, ok in checks.items() if not ok]
-        if bad:
-            values = ", ".join(f"{n}={getattr(self, n)!r}" for n in bad)
-            raise ValueError(f"TrackerConfig: invalid value(s): {values}")
+        for f in fields(self):
+            problem = _type_problem(getattr(self, f.name), str(f.type))
+            if problem is None and f.name in _RANGES:
+                ok, words = _RANGES[f.name]
+                problem = None if ok(getattr(self, f.name)) else f"must be {words}"
+            if problem is not None:
+                raise ValueError(f"{f.name}={getattr(self, f.name)!r}: {problem}")
 
     def max_age_frames(self, fps: float) -> int:
         """``max_age`` in frames at ``fps`` (``max_age_s`` wins when set)."""
@@ -86,3 +77,52 @@ class TrackerConfig:
     @classmethod
     def field_names(cls) -> tuple[str, ...]:
         return tuple(f.name for f in fields(cls))
+
+
+#: each numeric setting's valid range, as a test and in words
+_RANGES: dict[str, tuple[Callable[[Any], bool], str]] = {
+    "det_thresh": (lambda v: 0.0 <= v < 1.0, "in [0, 1)"),
+    "max_age": (lambda v: v >= 0, ">= 0 (frames)"),
+    "max_age_s": (lambda v: v is None or v >= 0, ">= 0 (seconds) or null"),
+    "min_hits": (lambda v: v >= 0, ">= 0"),
+    "iou_threshold": (lambda v: 0.0 <= v <= 1.0, "in [0, 1]"),
+    "delta_t": (lambda v: v >= 1, ">= 1 (frames)"),
+    "inertia": (lambda v: v >= 0, ">= 0"),
+    "w_association_emb": (lambda v: v >= 0, ">= 0"),
+    "alpha_fixed_emb": (lambda v: 0.0 <= v <= 1.0, "in [0, 1]"),
+    "aw_param": (lambda v: v >= 0, ">= 0"),
+    "cmc_downscale": (lambda v: v >= 1.0, ">= 1"),
+    "cmc_min_inliers": (lambda v: v >= 3, ">= 3"),
+}
+
+
+def _type_problem(value: Any, annotation: str) -> str | None:
+    """What is wrong with ``value`` for a field annotated ``annotation`` (None: nothing). A
+    setting given as text on the command line must not reach a comparison with a number."""
+    if value is None:
+        return None if "None" in annotation else "must not be null"
+    kind = annotation.split("|")[0].strip()
+    if kind == "bool":
+        return None if isinstance(value, bool) else "must be true or false"
+    if isinstance(value, bool):
+        return f"must be {'an integer' if kind == 'int' else 'a number'}, not true/false"
+    if kind == "int":
+        return None if isinstance(value, int) else "must be an integer"
+    if kind == "float":
+        if not isinstance(value, int | float):
+            return "must be a number"
+        return None if math.isfinite(value) else "must be a finite number"
+    if kind == "str":
+        return None if isinstance(value, str) else "must be text"
+    return None
+
+
+def check_tracker_options(options: dict[str, Any]) -> None:
+    """Refuse unknown or invalid settings of Deep OC-SORT in words (``ValueError`` whose text
+    starts with the setting's name), as early as the settings are known."""
+    names = TrackerConfig.field_names()
+    unknown = sorted(set(options) - set(names))
+    if unknown:
+        known = ", ".join(names)
+        raise ValueError(f"{unknown[0]}: deepocsort has no such setting (it has {known})")
+    TrackerConfig(**options)

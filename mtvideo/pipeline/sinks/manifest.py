@@ -33,6 +33,7 @@ def open_manifest(path: Path, ctx: RunContext) -> FinalFileSink:
             versions=versions_for(settings),
             outputs=outputs,
             input_files=input_files_record(settings),
+            input_name=video.name,
         )
         with open(tmp, "w", encoding="utf-8") as fh:
             json.dump(manifest.to_json(), fh, indent=2, sort_keys=True)
