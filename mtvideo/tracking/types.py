@@ -66,6 +66,23 @@ class Poses:
     scores: np.ndarray
     keypoints: np.ndarray
 
+    def __post_init__(self) -> None:
+        scores = np.asarray(self.scores, dtype=np.float64).reshape(-1)
+        n = len(scores)
+        boxes = np.asarray(self.boxes, dtype=np.float64)
+        keypoints = np.asarray(self.keypoints, dtype=np.float64)
+        if n == 0:  # an empty frame may come as any empty arrays
+            boxes = boxes.reshape(0, 4) if boxes.size == 0 else boxes
+            keypoints = keypoints.reshape(0, 17, 3) if keypoints.size == 0 else keypoints
+        if boxes.shape != (n, 4) or keypoints.shape != (n, 17, 3):
+            raise ValueError(
+                "Poses: boxes (N, 4), scores (N,), keypoints (N, 17, 3) must agree, got "
+                f"{boxes.shape}, {scores.shape}, {keypoints.shape}"
+            )
+        object.__setattr__(self, "boxes", boxes)
+        object.__setattr__(self, "scores", scores)
+        object.__setattr__(self, "keypoints", keypoints)
+
     @classmethod
     def from_people(cls, people: list, padding=None) -> Poses:
         """Boxes from the keypoints by ``padding`` (a ``BoxPadding``; None: the default rule)."""

@@ -23,6 +23,20 @@ class Frame:
     time_s: float
     image: np.ndarray
 
+    def __post_init__(self) -> None:
+        image = self.image
+        if not isinstance(image, np.ndarray) or image.ndim != 3 or image.shape[2] != 3:
+            shape = getattr(image, "shape", type(image).__name__)
+            raise ValueError(f"Frame: image must be (H, W, 3) RGB, got {shape}")
+        if image.dtype != np.uint8:
+            raise ValueError(f"Frame: image must be uint8, got {image.dtype}")
+        if image.shape[0] == 0 or image.shape[1] == 0:
+            raise ValueError(f"Frame: image is empty, {image.shape}")
+        if isinstance(self.index, bool) or not isinstance(self.index, int | np.integer):
+            raise ValueError(f"Frame: index must be an integer, got {self.index!r}")
+        if self.index < 0:
+            raise ValueError(f"Frame: index must be >= 0, got {self.index}")
+
     @property
     def height(self) -> int:
         return int(self.image.shape[0])
