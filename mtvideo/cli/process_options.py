@@ -132,4 +132,8 @@ PROCESS_OPTIONS: dict[str, dict[str, Any]] = {
         "help": "Keypoint confidence the model needs (default: the pose backend's); a person "
         "with fewer than 7 keypoints over it keeps its 7 most confident.",
     },
+    "strict_decode": {
+        "decls": ("--strict-decode",),
+        "help": "Stop at the first undecodable frame (default: skip such frames, with a warning).",
+    },
 }

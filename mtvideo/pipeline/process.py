@@ -173,7 +173,10 @@ def choose_camera(
     if cam.self_calibration:
         from mtvideo.pipeline.self_calibration import calibrated_camera
 
-        window = VideoReader(reader.path, settings.fps, settings.start_s, settings.end_s)
+        window = VideoReader(
+            reader.path, settings.fps, settings.start_s, settings.end_s, strict=reader.strict
+        )
+        window.warn_skipped = False  # the main pass warns once
         probe = AnalysisClock(reader.fps, settings.analysis_fps)
         return calibrated_camera(settings, window, source, probe.take, total)
     return Camera.default(size, cam.hfov_deg, cam.height_m), {}, source
@@ -251,7 +254,9 @@ def process_video(
             input of the same stem wrote (:mod:`mtvideo.pipeline.input_checks`).
     """
     settings, video, t_start = settings or ProcessSettings(), Path(video), time.perf_counter()
-    reader = VideoReader(video, fps=settings.fps, start_s=settings.start_s, end_s=settings.end_s)
+    reader = VideoReader(
+        video, settings.fps, settings.start_s, settings.end_s, strict=settings.strict_decode
+    )
     if settings.camera.file is not None:  # a bad camera file is refused before models load
         Camera.from_file(settings.camera.file, image_size=reader.size)
     check_tracker_name(settings.tracker.name)  # and an unknown tracker
@@ -345,7 +350,11 @@ def summarise(run: Run, outputs: OutputSet) -> dict:
     return {
         "mtvideo_version": __version__,
         "command": sys.argv,
-        "input": {**run.reader.info.as_dict(), "fps_used": run.reader.fps},
+        "input": {
+            **run.reader.info.as_dict(),
+            "fps_used": run.reader.fps,
+            "frames_undecodable": run.reader.skipped_frames,
+        },
         "settings": run.settings.as_dict(),
         "pose": {**source.describe(), "model_keypoint_threshold": source.keypoint_threshold},
         "tracker": run.stages.tracker.describe(),

@@ -200,6 +200,8 @@ class ProcessSettings:
         analysis_fps: run pose, tracking and the model on a regular subset of frames at about
             this rate (0: every frame; a rate at or above the video's analyses every frame).
             The annotated MP4 keeps every frame; the tables have rows for analysed frames only.
+        strict_decode: stop at the first undecodable frame (else such frames are skipped with
+            one warning, and counted in the summary as ``input.frames_undecodable``).
         extra: not recorded; for callers' own bookkeeping.
     """
 
@@ -213,6 +215,7 @@ class ProcessSettings:
     start_s: float | None = None
     end_s: float | None = None
     analysis_fps: float = DEFAULT_ANALYSIS_FPS
+    strict_decode: bool = False
     extra: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:

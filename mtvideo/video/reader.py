@@ -51,6 +51,10 @@ class VideoReader:
         start_s, end_s: only yield frames whose time lies in ``[start_s, end_s)``. Frame indices
             stay those of the whole file.
         threads: let FFmpeg decode with frame/slice threads.
+        strict: stop at the first undecodable frame (:class:`InputError`). Otherwise such
+            frames are skipped (their indices stay unused), counted in :attr:`skipped_frames`
+            and, with :attr:`warn_skipped`, reported in one warning at the end: a few corrupt
+            packets should not lose the rest of the video.
 
     Use as a context manager, or call :meth:`close`.
     """
@@ -62,8 +66,12 @@ class VideoReader:
         start_s: float | None = None,
         end_s: float | None = None,
         threads: bool = True,
+        strict: bool = False,
     ) -> None:
         self.path = Path(path)
+        self.strict = strict
+        self.skipped_frames = 0
+        self.warn_skipped = True
         check_timing(fps, start_s, end_s)
         check_readable(self.path)
         self.info: VideoInfo = probe_video(self.path)
@@ -115,10 +123,9 @@ class VideoReader:
             stream.thread_type = "AUTO"
         time_base = float(stream.time_base)
         t0 = None
-        index = -1
+        self.skipped_frames = 0
         try:
-            for av_frame in container.decode(stream):
-                index += 1
+            for index, av_frame in self._decoded(container, stream):
                 if self.fps_override is not None:
                     t = index / self.fps_override
                 else:
@@ -134,11 +141,33 @@ class VideoReader:
                     break
                 image = upright(av_frame.to_ndarray(format="rgb24"), frame_rotation(av_frame))
                 yield Frame(index=index, time_s=float(t), image=image)
-        except av.FFmpegError as exc:
-            raise InputError(f"decoding failed at frame {index + 1} ({exc})", self.path) from None
         finally:
             container.close()
             self._container = None
+        if self.skipped_frames and self.warn_skipped:
+            log.warning(
+                "%s: %d undecodable frame(s) skipped (--strict-decode stops at the first)",
+                self.path,
+                self.skipped_frames,
+            )
+
+    def _decoded(self, container, stream) -> Iterator[tuple[int, av.VideoFrame]]:
+        """Each decoded frame with its index; a packet that does not decode takes one index."""
+        index = -1
+        for packet in container.demux(stream):
+            try:
+                frames = packet.decode()
+            except av.FFmpegError as exc:
+                if self.strict:
+                    raise InputError(
+                        f"decoding failed at frame {index + 1} ({exc})", self.path
+                    ) from None
+                index += 1
+                self.skipped_frames += 1
+                continue
+            for av_frame in frames:
+                index += 1
+                yield index, av_frame
 
     def close(self) -> None:
         if self._container is not None:
