@@ -87,3 +87,16 @@ def test_device_cuda_without_a_gpu_is_a_usage_error(tmp_path, example_clip, no_m
         result = runner.invoke(app, [*command, "--device", "cuda"], terminal_width=400)
         assert result.exit_code == 2, result.output
         assert "--device cuda: CUDA is not available here" in _one_error_line(result)
+
+
+def test_a_checkpoint_that_is_not_yolo_weights_is_one_line(tmp_path, example_clip):
+    """Point 7: Ultralytics took ``notes.txt`` and failed on the first frame, 77 lines."""
+    notes = tmp_path / "notes.txt"
+    notes.write_text("my notes\n")
+    out = tmp_path / "out"
+    args = ["process", str(example_clip), "-o", str(out), "--pose", "yolo", "--checkpoint"]
+    result = runner.invoke(app, [*args, str(notes), "--end", "1"], terminal_width=400)
+    assert result.exit_code == 2, result.output
+    line = _one_error_line(result)
+    assert line.startswith(f"error: {notes}: not Ultralytics YOLO weights")
+    assert not out.exists() or not list(out.iterdir())

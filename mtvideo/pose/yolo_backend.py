@@ -40,6 +40,10 @@ def import_ultralytics() -> ModuleType:
     return ultralytics
 
 
+#: the weights files Ultralytics loads here (PyTorch, eagerly checked; exported TorchScript and
+#: ONNX). Any other name it takes lazily and fails on the first frame, with a long traceback.
+WEIGHTS_SUFFIXES = (".pt", ".torchscript", ".onnx")
+
 class YoloPoseEstimator(PoseEstimator):
     """Ultralytics YOLO pose (17 COCO keypoints, same order as OpenPifpaf).
 
@@ -73,6 +77,12 @@ class YoloPoseEstimator(PoseEstimator):
         if not 0.0 < iou <= 1.0:
             raise InputError(f"the YOLO IoU threshold must lie in (0, 1], got {iou}")
         self.weights = resolve_yolo_weights(weights)
+        if self.weights.suffix.lower() not in WEIGHTS_SUFFIXES:  # else refused at the 1st frame
+            raise InputError(
+                f"not Ultralytics YOLO weights: their file name ends in "
+                f"{', '.join(WEIGHTS_SUFFIXES)}, not {self.weights.suffix or 'nothing'!r}",
+                self.weights,
+            )
         self.device = resolve_device(device)
         self._sha256: str | None = None
         self.imgsz = int(imgsz)
