@@ -13,6 +13,7 @@ from mtvideo.batch.discover import VideoJob, discover
 from mtvideo.batch.job import JobResult, run_job
 from mtvideo.errors import InputError
 from mtvideo.pipeline.manifest import is_complete, manifest_path, settings_hash, versions_for
+from mtvideo.pipeline.outputs import discard_leftovers
 from mtvideo.pipeline.process import output_paths
 from mtvideo.pipeline.settings import ProcessSettings
 
@@ -135,6 +136,7 @@ def _complete_ones(
         else:
             complete, why = is_complete(manifest_path(summary), job.path, sha, versions, inputs)
         if complete:
+            discard_leftovers(job.path, settings.with_output_dir(out_dir))
             results[i] = JobResult(job.name, "skipped", output_dir=str(out_dir))
             _fill_counts(results[i], summary)
         else:

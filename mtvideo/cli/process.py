@@ -80,9 +80,10 @@ def process(
 
 def _process_one(path: Path, settings: ProcessSettings, force: bool) -> None:
     from mtvideo.pipeline import process_video
-    from mtvideo.pipeline.outputs import outputs_current
+    from mtvideo.pipeline.outputs import discard_leftovers, outputs_current
 
     if not force and path.is_file() and outputs_current(path, settings)[0]:
+        discard_leftovers(path, settings)
         console.print(f"{path.name}: outputs are complete and up to date (--force redoes them)")
         return
     results = []

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
 import functools
+import logging
 import warnings
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -117,9 +120,10 @@ def title_font(text: str) -> tuple[str, list[str]]:
         if name.startswith("Last Resort"):  # a box per character: the name would be lost
             continue
         try:  # the file matplotlib will take for this family in the title's style
-            font_file = font_manager.findfont(
-                font_manager.FontProperties(family=name), fallback_to_default=False
-            )
+            with _quiet_font_manager():  # probing logs "findfont: Failed to find font weight"
+                font_file = font_manager.findfont(
+                    font_manager.FontProperties(family=name), fallback_to_default=False
+                )
         except ValueError:
             continue
         chars = _charmap(font_file)
@@ -129,6 +133,19 @@ def title_font(text: str) -> tuple[str, list[str]]:
             missing -= chars
     shown = "".join(c if c.isspace() or ord(c) in covered else _escape(c) for c in text)
     return shown, families
+
+
+@contextlib.contextmanager
+def _quiet_font_manager() -> Iterator[None]:
+    """matplotlib's font manager without its warnings: the families probed for a title are
+    not the user's concern, and a missing one is simply not taken."""
+    logger = logging.getLogger("matplotlib.font_manager")
+    level = logger.level
+    logger.setLevel(logging.ERROR)
+    try:
+        yield
+    finally:
+        logger.setLevel(level)
 
 
 def _escape(char: str) -> str:

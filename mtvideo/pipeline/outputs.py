@@ -50,6 +50,12 @@ def outputs_current(video: str | Path, settings: ProcessSettings) -> tuple[bool,
     return is_complete(manifest, Path(video), sha, versions, settings.input_digests())
 
 
+def discard_leftovers(video: str | Path, settings: ProcessSettings) -> None:
+    """Remove the temporary files an interrupted (e.g. killed) run of ``video`` left, also when a
+    re-run finds its outputs current and skips it."""
+    remove_leftovers(list(all_output_paths(video, settings).values()))
+
+
 def check_output_folder(folder: Path) -> None:
     """Create ``folder`` if needed and make sure files can be written there."""
     try:

@@ -93,8 +93,9 @@ def calibrated_camera(
             )
         )
         return camera, info, cached
-    log.warning(
-        "self-calibration: %s; using the default camera (level, %g° field of view, %g m high)",
+    log.warning(  # named: in a batch the workers' warnings interleave
+        "%s: self-calibration: %s; using the default camera (level, %g° field of view, %g m high)",
+        reader.path.name,
         result.reason,
         settings.camera.hfov_deg,
         settings.camera.height_m,

@@ -44,6 +44,7 @@ def import_ultralytics() -> ModuleType:
 #: ONNX). Any other name it takes lazily and fails on the first frame, with a long traceback.
 WEIGHTS_SUFFIXES = (".pt", ".torchscript", ".onnx")
 
+
 class YoloPoseEstimator(PoseEstimator):
     """Ultralytics YOLO pose (17 COCO keypoints, same order as OpenPifpaf).
 
