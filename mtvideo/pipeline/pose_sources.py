@@ -87,12 +87,17 @@ class PosesFileSource:
     """
 
     def __init__(
-        self, path: Path, frame_count: int, keypoint_threshold: float | None = None
+        self,
+        path: Path,
+        frame_count: int,
+        keypoint_threshold: float | None = None,
+        image_size: tuple[int, int] | None = None,
     ) -> None:
         from mtvideo.pose.jsonio import read_poses
 
         self.path = Path(path)
-        self._by_frame = {pf.index: pf.people for pf in read_poses(self.path)}
+        poses = read_poses(self.path, image_size=image_size)  # keypoints range-checked
+        self._by_frame = {pf.index: pf.people for pf in poses}
         if self._by_frame and max(self._by_frame) >= frame_count:
             raise InputError(
                 f"poses file has frame {max(self._by_frame)} but the video has only "

@@ -152,12 +152,13 @@ class Counts:
             self.spans.setdefault(int(tid), [traj.time_s, traj.time_s])[1] = traj.time_s
 
 
-def pose_source(models: Models, settings: ProcessSettings, frame_count: int) -> PoseSource:
-    """The backend, or the precomputed poses file."""
+def pose_source(models: Models, settings: ProcessSettings, reader: VideoReader) -> PoseSource:
+    """The backend, or the precomputed poses file (its keypoints checked against the image)."""
     pose = settings.pose
     if pose.poses_file is None:
         return EstimatorSource(models.pose, pose.keypoint_threshold)
-    return PosesFileSource(pose.poses_file, frame_count, pose.keypoint_threshold)
+    count = reader.info.frame_count
+    return PosesFileSource(pose.poses_file, count, pose.keypoint_threshold, reader.size)
 
 
 def choose_camera(
@@ -266,7 +267,7 @@ def process_video(
     if total == 0:
         raise InputError("no frames in the selected time window", video)
     models = models or Models.load(settings)
-    source = pose_source(models, settings, reader.info.frame_count)
+    source = pose_source(models, settings, reader)
     clock = AnalysisClock(reader.fps, settings.analysis_fps)
     camera, camera_info, source = choose_camera(settings, reader, source, clock, total)
     stages = build_stages(models, settings, source, camera, clock.fps)

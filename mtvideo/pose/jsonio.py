@@ -187,13 +187,18 @@ def _frame_from_line(
 
 
 def iter_poses(
-    path: str | Path, bbox_format: BboxFormat = "auto", frame_base: int | None = None
+    path: str | Path,
+    bbox_format: BboxFormat = "auto",
+    frame_base: int | None = None,
+    image_size: tuple[int, int] | None = None,
 ) -> Iterator[PoseFrame]:
     """Frames of a poses file: JSON lines (one frame per line) or a single per-image JSON list.
 
     ``frame_base`` is the number of the first frame in the file's ``frame`` fields; ``None``
-    means 0 for mtvideo files and 1 for ``openpifpaf.video`` output. Raises :class:`InputError`
-    naming the file and line of the first malformed entry.
+    means 0 for mtvideo files and 1 for ``openpifpaf.video`` output. With ``image_size``
+    (width, height) every found keypoint must lie within one image size of the image
+    (:func:`check_keypoints_in_image`). Raises :class:`InputError` naming the file and line of
+    the first malformed entry.
     """
     path = Path(path)
     try:
@@ -215,13 +220,16 @@ def iter_poses(
                     lines: Iterable[str] = text.splitlines()
                 else:
                     try:
-                        yield PoseFrame(index=0, time_s=None, people=_people(whole, bbox_format))
+                        people = _people(whole, bbox_format)
+                        if image_size is not None:
+                            check_keypoints_in_image(people, image_size)
                     except ValueError as exc:
                         raise InputError(str(exc), path) from None
+                    yield PoseFrame(index=0, time_s=None, people=people)
                     return
             else:
                 lines = _prepend(first, fh)
-            yield from _iter_lines(lines, path, bbox_format, frame_base)
+            yield from _iter_lines(lines, path, bbox_format, frame_base, image_size)
         except UnicodeDecodeError as exc:
             raise InputError(f"not a text poses file ({exc.reason})", path) from None
 
@@ -232,8 +240,32 @@ def _prepend(first: str, fh: IO[str]) -> Iterator[str]:
     yield from fh
 
 
+def check_keypoints_in_image(people: list[Person], image_size: tuple[int, int]) -> None:
+    """``ValueError`` naming the first found keypoint (confidence > 0) that lies more than one
+    image size beyond the image's edges. Joints just outside the frame are real (people cut by
+    its border); one that far is a corrupt value or poses of a video of another size, and would
+    place a person kilometres away."""
+    w, h = image_size
+    for i, person in enumerate(people):
+        kps = person.keypoints
+        far = (kps[:, 2] > 0) & (
+            (kps[:, 0] < -w) | (kps[:, 0] > 2 * w) | (kps[:, 1] < -h) | (kps[:, 1] > 2 * h)
+        )
+        if np.any(far):
+            k = int(np.argmax(far))
+            x, y = float(kps[k, 0]), float(kps[k, 1])
+            raise ValueError(
+                f"person {i}: keypoint {k} at ({x:g}, {y:g}) lies far outside the {w}x{h} "
+                "image (more than one image size beyond its edges); poses of another video?"
+            )
+
+
 def _iter_lines(
-    lines: Iterable[str], path: Path, bbox_format: BboxFormat, frame_base: int | None
+    lines: Iterable[str],
+    path: Path,
+    bbox_format: BboxFormat,
+    frame_base: int | None,
+    image_size: tuple[int, int] | None = None,
 ) -> Iterator[PoseFrame]:
     previous = -1
     for line_no, line in enumerate(lines, start=1):
@@ -242,6 +274,8 @@ def _iter_lines(
         try:
             value = json.loads(line)
             frame = _frame_from_line(value, line_no, bbox_format, frame_base)
+            if image_size is not None:
+                check_keypoints_in_image(frame.people, image_size)
         except json.JSONDecodeError as exc:
             raise InputError(f"line {line_no}: malformed JSON ({exc.msg})", path) from None
         except ValueError as exc:
@@ -255,10 +289,13 @@ def _iter_lines(
 
 
 def read_poses(
-    path: str | Path, bbox_format: BboxFormat = "auto", frame_base: int | None = None
+    path: str | Path,
+    bbox_format: BboxFormat = "auto",
+    frame_base: int | None = None,
+    image_size: tuple[int, int] | None = None,
 ) -> list[PoseFrame]:
     """All frames of a poses file; see :func:`iter_poses`."""
-    return list(iter_poses(path, bbox_format, frame_base))
+    return list(iter_poses(path, bbox_format, frame_base, image_size))
 
 
 class PoseJsonlWriter:
