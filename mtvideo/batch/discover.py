@@ -157,6 +157,6 @@ def _check_unique_outputs(jobs: list[VideoJob]) -> None:
         if key in seen:
             raise InputError(
                 f"two inputs would write the same outputs {key}.*: {seen[key].path} and "
-                f"{job.path}; rename one or process them separately"
+                f"{job.path}; rename one, or process them into different --output folders"
             )
         seen[key] = job
