@@ -187,22 +187,7 @@ class Camera:
                     path,
                 )
         elif "height_m" in data:
-            height = _number(data, "height_m", path)
-            if height <= 0:
-                raise InputError("key 'height_m' must be > 0", path)
-            for key in ("pitch_deg", "roll_deg"):  # a missing one is not silently level
-                if key not in data:
-                    raise InputError(
-                        f"missing key '{key}': a simple pose needs 'height_m', 'pitch_deg' and "
-                        f"'roll_deg' (write \"{key}\": 0 for a level camera)",
-                        path,
-                    )
-            pitch = _number(data, "pitch_deg", path)
-            roll = _number(data, "roll_deg", path)
-            if not -90 < pitch < 90:
-                raise InputError("key 'pitch_deg' must lie between -90 and 90", path)
-            R = _rotation_level(pitch, roll)
-            C = np.array([0.0, 0.0, height])
+            R, C = _simple_pose(data, path)
         else:
             raise InputError(
                 "missing key 'R_world_from_cam' + 'camera_center_world_m' (full pose) or "
@@ -387,6 +372,26 @@ def _file_spread(data: dict, K: np.ndarray, C: np.ndarray, path: Path) -> dict[s
     return estimate_spread(
         std["pitch_deg_std"], float(C[2]), std["height_m_std"], focal, std["focal_px_std"]
     )
+
+
+def _simple_pose(data: dict, path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """Rotation and centre of a simple pose; each of height, pitch and roll must be given (a
+    missing pitch made a level camera without a word, and distances 2.5x too long)."""
+    height = _number(data, "height_m", path)
+    if height <= 0:
+        raise InputError("key 'height_m' must be > 0", path)
+    for key in ("pitch_deg", "roll_deg"):
+        if key not in data:
+            raise InputError(
+                f"missing key '{key}': a simple pose needs 'height_m', 'pitch_deg' and "
+                f"'roll_deg' (write \"{key}\": 0 for a level camera)",
+                path,
+            )
+    pitch = _number(data, "pitch_deg", path)
+    roll = _number(data, "roll_deg", path)
+    if not -90 < pitch < 90:
+        raise InputError("key 'pitch_deg' must lie between -90 and 90", path)
+    return _rotation_level(pitch, roll), np.array([0.0, 0.0, height])
 
 
 def _number(data: dict, key: str, path: Path, default: float | None = None) -> float:
