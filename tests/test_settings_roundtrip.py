@@ -35,6 +35,7 @@ def _changed() -> ProcessSettings:
         start_s=1.0,
         end_s=3.0,
         analysis_fps=2.0,
+        strict_decode=True,
         extra={"note": "x"},
     )
 
