@@ -8,6 +8,8 @@ docs/calibration.md.
     python benchmarks/calibration.py --lenses                   # ... through barrel lenses
     python benchmarks/calibration.py ... --no-facing            # ablation: no per-person facing
     python benchmarks/calibration.py ... --no-lens              # ablation: a pinhole fit
+    python benchmarks/calibration.py --sim 200 [--people 5-40] [--level 20] [--workers 2]
+                                                                # the generalization test
 
 The simulator draws ``--n`` cameras (height 1.5–10 m; pitch 0–35°, below 4 m at most the half
 vertical FOV so that whole adults are in view; horizontal FOV 30–90°; roll −5…5°; 1280×720) with
@@ -16,6 +18,14 @@ their keypoints; it prints each case (H50: the crowd's true median stature) and 
 quantiles by pitch and by crowd size. ``--lenses`` puts a barrel lens on every camera (radial
 ``k1`` drawn from −0.3 to 0, from a generator of its own: the same cameras and crowds otherwise)
 and adds the error of the fitted ``k1``.
+``--sim N`` is the generalization test of issue 25 (:mod:`mtvideo.synth.crowd`): ``N`` static
+cameras of the issue's mix (FOV 30–90°, height 3–15 m, pitch 5–45°, roll −5…5°, a barrel lens on
+``--lens-fraction`` of them, ``--people`` per crowd: a range ``LO-HI`` or a list ``A,B,C``) plus
+``--level`` nearly level cameras that must fall back; real ETH/UCY walkers, each in view for 8 s
+of the 40 frames at 2 fps; cameras run in a pool of ``--workers`` processes (at most 2). Each
+camera's crowd and fit depend on ``--seed`` and its index only, not on the workers. It prints the
+error medians / p90, the 68 % interval coverage and the fallbacks, and ``--jsonl FILE`` keeps the
+per-camera rows (``--table FILE`` prints the table again from them).
 ``--clip --poses FILE`` runs ``self_calibrate`` on the poses of ``examples/campus_walk.mp4`` (as
 ``mtvideo poses`` writes them) and compares with ``examples/campus_walk.camera.json``.
 """
@@ -23,6 +33,7 @@ and adds the error of the fitted ``k1``.
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import sys
@@ -234,6 +245,154 @@ def kitti_ratios(path: Path, max_depth_m: float = 30.0, seed: int = 0) -> None:
               f"{in_statures:12.3f} {f'{lo:.3f}–{hi:.3f}':>16s} {sim[name]:10.3f}")  # fmt: skip
 
 
+# --- the generalization test (issue 25): real walkers, the issue's camera mix -------------------
+
+SIM_QUANTITIES = (("hfov_deg", "FOV"), ("height_m", "height"), ("pitch_deg", "pitch"))
+
+
+def _sim_case(job: tuple) -> dict:
+    """One camera of ``--sim``: draw its crowd (redrawing a camera that cannot see its crowd),
+    self-calibrate, score against the truth. Module level so that a process pool can run it."""
+    from mtvideo.synth.crowd import real_crowd
+
+    index, seed, cam, eth_ucy, bootstrap, redraw = job
+    rng = np.random.default_rng([seed, index])
+    redraws = 0
+    crowd = real_crowd(rng, cam, eth_ucy)
+    while crowd is None and redraws < 20:
+        redraws += 1
+        cam = redraw(np.random.default_rng([seed, index, redraws]), cam)
+        crowd = real_crowd(rng, cam, eth_ucy)
+    if crowd is None:
+        raise RuntimeError(f"camera {index}: no visible crowd after {redraws} redraws")
+    t0 = time.process_time()
+    res = self_calibrate(crowd.frames, crowd.image_size, bootstrap=bootstrap)
+    h, p, r = simple_pose_of(crowd.camera)
+    truth = {"hfov_deg": cam.hfov_deg, "height_m": h, "pitch_deg": p, "roll_deg": r}
+    row = {"index": index, "height": h, "pitch": p, "roll": r, "hfov": cam.hfov_deg,
+           "k1": cam.k1, "people": cam.n_people, "level": abs(cam.pitch_deg) < 5.0,
+           "redraws": redraws, "ok": res.ok, "reason": res.reason,
+           "cpu_s": time.process_time() - t0,
+           "n_seen": int(res.n_people)}  # fmt: skip
+    if res.estimate:
+        row.update(errors(res, crowd.camera, crowd.image_size[0]))
+        for key, _ in SIM_QUANTITIES:
+            band = res.interval.get(key)
+            row[f"in68_{key}"] = None if band is None else bool(band[0] <= truth[key] <= band[1])
+    return row
+
+
+def sim_rows(args: argparse.Namespace) -> list[dict]:
+    """Run every camera of ``--sim`` (in ``--workers`` processes), printing one line each."""
+    import functools
+    from concurrent.futures import ProcessPoolExecutor
+
+    from mtvideo.synth.crowd import draw_cameras
+
+    people, choices = args.people
+    cams = draw_cameras(np.random.default_rng(args.seed), args.sim, people, choices,
+                        args.lens_fraction, level=args.level)  # fmt: skip
+    jobs = [
+        (i, args.seed, c, str(args.eth_ucy), args.bootstrap,
+         _redraw_level if i >= args.sim else functools.partial(_redraw_tilted, args.lens_fraction))
+        for i, c in enumerate(cams)
+    ]  # fmt: skip
+    t0 = time.perf_counter()
+    rows: list[dict] = []
+    out = open(args.jsonl, "w") if args.jsonl else None  # noqa: SIM115 - kept open while running
+    with ProcessPoolExecutor(max_workers=max(1, min(2, args.workers))) as pool:
+        for row in pool.map(_sim_case, jobs):
+            rows.append(row)
+            if out:
+                out.write(json.dumps(row) + "\n")
+                out.flush()
+            print(f"{row['index']:4d} h {row['height']:5.1f} pitch {row['pitch']:5.1f} "
+                  f"roll {row['roll']:5.1f} fov {row['hfov']:5.1f} k1 {row['k1']:5.2f} "
+                  f"ppl {row['people']:2d} | {'ok ' if row['ok'] else 'no '} "
+                  f"fov {row.get('hfov_%', math.nan):6.1f} % "
+                  f"h {row.get('height_%', math.nan):6.1f} %"
+                  f" pitch {row.get('pitch_err', math.nan):6.2f} cpu {row['cpu_s']:4.0f} s"
+                  f"{'' if row['ok'] else '  ' + row['reason'][:50]}", flush=True)  # fmt: skip
+    if out:
+        out.close()
+    print(f"\n{len(rows)} cameras in {time.perf_counter() - t0:.0f} s wall, "
+          f"{sum(r['cpu_s'] for r in rows):.0f} s of self-calibration CPU "
+          f"({args.workers} workers, bootstrap {args.bootstrap})")  # fmt: skip
+    return rows
+
+
+def _redraw_level(rng: np.random.Generator, cam):
+    from mtvideo.synth.crowd import draw_cameras
+
+    return draw_cameras(rng, 0, (cam.n_people,), True, 0.0, level=1)[0]
+
+
+def _redraw_tilted(lens_fraction: float, rng: np.random.Generator, cam):
+    from mtvideo.synth.crowd import draw_cameras
+
+    return draw_cameras(rng, 1, (cam.n_people,), True, lens_fraction)[0]
+
+
+def sim_table(rows: list[dict]) -> None:
+    """The table docs/calibration.md quotes: errors of the calibrated tilted cameras, interval
+    coverage, and how many fell back (tilted and level separately)."""
+    groups = [("all tilted (pitch 5–45°)", [r for r in rows if not r["level"]])]
+    groups += [(f"pitch {a}–{b}°", [r for r in rows if not r["level"] and a <= r["pitch"] < b])
+               for a, b in ((5, 10), (10, 20), (20, 45.1))]  # fmt: skip
+    groups += [(f"{a}–{b} people", [r for r in rows if not r["level"] and a <= r["people"] <= b])
+               for a, b in ((5, 10), (11, 20), (21, 40))]  # fmt: skip
+    groups += [("pinhole", [r for r in rows if not r["level"] and not r["k1"]]),
+               ("barrel lens", [r for r in rows if not r["level"] and r["k1"]])]  # fmt: skip
+    print(
+        "\n| cameras | n | calibrated | |FOV err| % median / p90 | |height err| % median / p90 "
+        "| |pitch err| ° median / p90 | |roll err| ° median | in 68 %: FOV / height / pitch |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
+    for label, sel in groups:
+        ok = [r for r in sel if r["ok"]]
+
+        def q(key: str, digits: int = 1, ok: list[dict] = ok) -> str:
+            v = np.abs([r[key] for r in ok if np.isfinite(r.get(key, math.nan))])
+            return "–" if not len(v) else (
+                f"{np.median(v):.{digits}f} / {np.percentile(v, 90):.{digits}f}")  # fmt: skip
+
+        def cover(key: str, ok: list[dict] = ok) -> str:
+            v = [r[f"in68_{key}"] for r in ok if r.get(f"in68_{key}") is not None]
+            return "–" if not v else f"{100 * np.mean(v):.0f} %"
+
+        roll = np.abs([r["roll_err"] for r in ok if np.isfinite(r.get("roll_err", math.nan))])
+        print(f"| {label} | {len(sel)} | {len(ok)} ({100 * len(ok) / max(len(sel), 1):.0f} %) | "
+              f"{q('hfov_%')} | {q('height_%')} | {q('pitch_err', 2)} | "
+              f"{np.median(roll) if len(roll) else math.nan:.2f} | "
+              f"{cover('hfov_deg')} / {cover('height_m')} / {cover('pitch_deg')} |")  # fmt: skip
+    level = [r for r in rows if r["level"]]
+    if level:
+        back = [r for r in level if not r["ok"]]
+        print(f"\nlevel cameras (pitch −1…2°): {len(back)} of {len(level)} fell back")
+        for reason in sorted({r["reason"] for r in back}):
+            print(f"  {sum(r['reason'] == reason for r in back):3d} × {reason}")
+    redrawn = sum(r["redraws"] > 0 for r in rows)
+    print(f"cameras redrawn because no crowd fitted in their view: {redrawn}")
+
+
+def people_mix(text: str) -> tuple[tuple[int, ...], bool]:
+    """``LO-HI`` (uniform counts) or ``A,B,C`` (one of the listed counts)."""
+    try:
+        if "-" in text:
+            lo, hi = (int(v) for v in text.split("-"))
+            if not 1 <= lo <= hi:
+                raise ValueError
+            return (lo, hi), False
+        counts = tuple(int(v) for v in text.split(","))
+        if not counts or min(counts) < 1:
+            raise ValueError
+        return counts, True
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"--people {text!r}: expected LO-HI or a list A,B,C of counts >= 1"
+        ) from None
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--n", type=int, default=48)
@@ -258,7 +417,27 @@ def main() -> None:
         action="store_true",
         help="ablation: no facing direction of their own for the people who stand",
     )
+    ap.add_argument("--sim", type=int, default=0, help="generalization test: N tilted cameras")
+    ap.add_argument("--people", type=people_mix, default=people_mix("5-40"),
+                    help="--sim crowd sizes: LO-HI or A,B,C (default 5-40)")  # fmt: skip
+    ap.add_argument("--level", type=int, default=20, help="--sim: level cameras added")
+    ap.add_argument("--lens-fraction", type=float, default=0.5,
+                    help="--sim: share of cameras with a barrel lens")  # fmt: skip
+    ap.add_argument("--workers", type=int, default=2, help="--sim: processes (at most 2)")
+    ap.add_argument("--eth-ucy", type=Path, default=ROOT.parent / "shared" / "data" / "eth_ucy")
+    ap.add_argument("--jsonl", type=Path, help="--sim: write the per-camera rows here")
+    ap.add_argument("--table", type=Path, help="print the --sim table from a --jsonl file")
     args = ap.parse_args()
+    if args.table:
+        sim_table([json.loads(line) for line in args.table.read_text().splitlines() if line])
+        return
+    if args.sim:
+        if not 0.0 <= args.lens_fraction <= 1.0:
+            ap.error(f"--lens-fraction {args.lens_fraction}: expected a share in [0, 1]")
+        if not (args.eth_ucy / "students001.txt").is_file():
+            ap.error(f"--eth-ucy {args.eth_ucy}: no ETH/UCY scene files there")
+        sim_table(sim_rows(args))
+        return
     if args.no_facing:
         from mtvideo.calibration import people
 
