@@ -19,6 +19,12 @@ Prediction columns are the tool's; constant velocity, Kalman and the shipped pre
 
 The CSV must have the keypoint columns (``mtvideo process ... --keypoints``).
 
+``python benchmarks/ground.py --feetless ../shared/data/kitti_pifpaf/train.json`` compares,
+where the feet are not seen (KITTI's people with the ankles, or the knees and ankles, cut off;
+and as detected), the shipped localizer, the height prior of ``pipeline/localize.py`` and their
+blend out of fold, and fits the blend's constants (``FEETLESS_NET_WEIGHT``, ``PRIOR_FACTOR``,
+``FEETLESS_B_REL`` in ``pipeline/fusion.py``).
+
 ``python benchmarks/ground.py --kitti ../shared/data/kitti_pifpaf/train.json [POSE_STD_DEG]``
 checks the ankle path and its uncertainty on real OpenPifpaf keypoints instead (KITTI's level
 camera 1.65 m above the road; no boxes there, so the ankles alone, with the keypoints' extent as
@@ -157,9 +163,117 @@ def synth(sequences: int = 1500, seed: int = 0, pose_std_deg: float = 0.0) -> di
     return out
 
 
+# -- where the feet are not seen: the network, a one-factor height prior, or both (issue 25) -----
+
+#: the crops of ``--feetless``: the keypoints a cut through the legs removes (COCO indices)
+CROPS: dict[str, tuple[int, ...]] = {
+    "as detected": (),
+    "ankles cut": (15, 16),
+    "knees and ankles cut": (13, 14, 15, 16),
+}
+
+
+def _folds_by_image(names: list[str], folds: int, seed: int) -> np.ndarray:
+    """Fold index (0..folds-1) per instance, whole images (and their mirrored copies) together."""
+    images = sorted(set(names))
+    order = np.random.default_rng(seed).permutation(len(images))
+    fold_of = {images[i]: k % folds for k, i in enumerate(order)}
+    return np.array([fold_of[n] for n in names])
+
+
+def _fit_blend(net: np.ndarray, raw: np.ndarray, truth: np.ndarray) -> tuple[float, float, float]:
+    """The prior's factor (least mean |Δr|), then the network's weight in the blend (a grid of
+    0.05, least mean |Δr|) and the blend's mean relative |error| (its Laplace b per metre)."""
+    from mtvideo.model.evaluate import best_scale
+
+    ok = np.isfinite(raw) & np.isfinite(net)
+    s = best_scale(raw[ok], truth[ok])
+    grid = np.linspace(0.0, 1.0, 21)
+    cost = [np.abs(w * net[ok] + (1 - w) * s * raw[ok] - truth[ok]).mean() for w in grid]
+    w = float(grid[int(np.argmin(cost))])
+    rel = np.abs(w * net[ok] + (1 - w) * s * raw[ok] - truth[ok]) / truth[ok]
+    return s, w, float(rel.mean())
+
+
+def _kitti_cases(path: Path) -> tuple[dict, np.ndarray, list[str]]:
+    """Per crop: the shipped localizer's distance through the pipeline's keypoint rule, and the
+    raw height prior (factor 1) on the same kept keypoints; the true distances; image names."""
+    import json as _json
+
+    from mtvideo.model import load_model
+    from mtvideo.model.batches import prepare
+    from mtvideo.model.convert import from_kitti_json
+    from mtvideo.model.evaluate import apply_keypoint_rule, localize_prepared
+    from mtvideo.pipeline.localize import height_prior_distance
+    from mtvideo.pose.base import model_keypoint_threshold
+
+    data = from_kitti_json(path)
+    names = _json.loads(path.read_text())["train"]["names"]
+    mt = load_model(None, backend="openpifpaf")
+    r_true = np.linalg.norm(
+        np.asarray(data.pos_world)[:, 0] - np.asarray(data.cam_center)[:, 0], axis=1
+    )
+    fy = np.asarray(data.K)[:, 1, 1]
+    cases = {}
+    for case, cut in CROPS.items():
+        kps = np.array(data.keypoints, np.float32, copy=True)
+        kps[:, :, list(cut)] = 0.0
+        kept = apply_keypoint_rule(
+            replace(data, keypoints=kps), model_keypoint_threshold("openpifpaf")
+        )
+        _, r_net = localize_prepared(mt, prepare(kept))
+        kk = np.asarray(kept.keypoints)[:, 0].astype(np.float64)
+        raw = np.array(
+            [height_prior_distance(kk[i : i + 1], fy[i], 1.0)[0] for i in range(len(kk))]
+        )
+        cases[case] = (r_net[:, 0].numpy().astype(np.float64), raw)
+    return cases, r_true, names
+
+
+def feetless(path: Path, folds: int = 5, seed: int = 0) -> dict:
+    """Mean |Δr| (m) on KITTI ``train.json``, out of fold (images grouped): the shipped localizer
+    (through the pipeline's keypoint rule, as ``process`` feeds it), the height prior of
+    :func:`~mtvideo.pipeline.localize.height_prior_distance` on the same keypoints (its factor
+    fitted on the other folds) and their blend (weight fitted there too), for each crop of
+    :data:`CROPS`. The prior's factor, weight and b are fitted on the two cut crops pooled (the
+    case the feet do not place); ``fit_all`` gives them fitted on every fold. The localizer
+    trained on these images (stages LK, LK2): its rows are in-sample, i.e. optimistic."""
+    cases, r_true, names = _kitti_cases(path)
+    fold = _folds_by_image(names, folds, seed)
+    cut = [c for c, idx in CROPS.items() if idx]
+    out: dict = {"instances": len(r_true), "folds": folds}
+    pooled = [np.concatenate([cases[c][i] for c in cut]) for i in (0, 1)]
+    truth2, fold2 = np.tile(r_true, len(cut)), np.tile(fold, len(cut))
+    fits = [_fit_blend(pooled[0][fold2 != k], pooled[1][fold2 != k], truth2[fold2 != k])
+            for k in range(folds)]  # fmt: skip
+    s_all, w_all, b_all = _fit_blend(pooled[0], pooled[1], truth2)
+    out["fit_all"] = {"prior_factor": round(s_all, 3), "feetless_net_weight": w_all,
+                      "feetless_b_rel": round(b_all, 3)}  # fmt: skip
+    out["fits_by_fold"] = [[round(s, 3), w] for s, w, _ in fits]
+    for case, (net, raw) in cases.items():
+        prior, blend = np.full_like(raw, np.nan), np.full_like(raw, np.nan)
+        for k, (s, w, _) in enumerate(fits):
+            held = fold == k
+            prior[held] = s * raw[held]
+            blend[held] = w * net[held] + (1 - w) * prior[held]
+        ok = np.isfinite(prior)
+        row: dict = {"scored": int(ok.sum()), "prior_undefined": int((~ok).sum())}
+        for name, est in (("network", net), ("height prior", prior), ("blend", blend)):
+            err = np.abs(est[ok] - r_true[ok])
+            rel = 100 * (err / r_true[ok]).mean()
+            row[name] = {"mean_abs_m": round(float(err.mean()), 3),
+                         "median_abs_m": round(float(np.median(err)), 3),
+                         "mean_rel_pct": round(float(rel), 2)}  # fmt: skip
+        out[case] = row
+    return out
+
+
 def main() -> None:
     if len(sys.argv) == 2 and sys.argv[1] == "--synth":
         print(json.dumps(synth(), indent=2))
+        return
+    if len(sys.argv) == 3 and sys.argv[1] == "--feetless":
+        print(json.dumps(feetless(Path(sys.argv[2])), indent=2))
         return
     if len(sys.argv) in (3, 4) and sys.argv[1] == "--kitti":
         pose_std = float(sys.argv[3]) if len(sys.argv) == 4 else 0.0

@@ -64,6 +64,15 @@ NET_B_SCALE = 1.15
 #: feet's 3.4 % distance error to 5.1 % and their 0.84 m BEV error to 1.31 m
 #: (docs/calibration.md); with the calibration file it changes nothing (0.139 against 0.138 m).
 NET_WITH_ESTIMATED_CAMERA = False
+#: Where the feet are not seen, the network's distance is blended with a one-factor height prior
+#: (:func:`mtvideo.pipeline.localize.height_prior_distance`): the network's weight, the prior's
+#: factor and the blend's Laplace b per metre of distance (its mean relative |error|), fitted on
+#: KITTI train.json's real OpenPifpaf people with the ankles, or the knees and ankles, cut off
+#: (``benchmarks/ground.py --feetless``: the same in every fold; out of fold mean |Δr| 1.48 /
+#: 1.44 m against the network's 3.04 / 4.51 m; docs/provenance.md). 1.0: the network alone.
+FEETLESS_NET_WEIGHT = 0.15
+PRIOR_FACTOR = 1.03
+FEETLESS_B_REL = 0.087
 
 
 @dataclass(frozen=True)
@@ -78,6 +87,9 @@ class FeetModel:
     box_edge_margin_px: float = BOX_EDGE_MARGIN_PX
     net_b_scale: float = NET_B_SCALE
     net_with_estimated_camera: bool = NET_WITH_ESTIMATED_CAMERA
+    feetless_net_weight: float = FEETLESS_NET_WEIGHT
+    prior_factor: float = PRIOR_FACTOR
+    feetless_b_rel: float = FEETLESS_B_REL
 
 
 #: the constants as fitted, the default of every caller

@@ -5,6 +5,9 @@
 2. With a known camera pose (a calibration file or a self-calibration), the feet fix the ground
    position directly wherever they are seen (:func:`~mtvideo.pipeline.fusion.ground_position`);
    both are fused by their uncertainties. Without a pose, the network's position is used as is.
+   Where the feet are not seen, the network's distance is first blended with a one-factor
+   height prior read from every keypoint kept (:func:`height_prior_distance`): on real
+   OpenPifpaf people without their legs the network alone is far off (KITTI, docs/provenance.md).
 3. Each track's ground positions are kept and sampled at 2 Hz; the last 4 of them feed the
    predictor and give speed and heading. Everything uses only the past (the row's own frame
    included), as a live system would.
@@ -19,12 +22,71 @@ import numpy as np
 
 from mtvideo.camera import SPREAD_KEYS, Camera
 from mtvideo.model.predictor import SIGMA_PER_B
-from mtvideo.pipeline.fusion import DEFAULT_FEET, FeetModel, fuse_ground, ground_position
+from mtvideo.pipeline.fusion import (
+    DEFAULT_FEET,
+    FeetModel,
+    ankle_midpoint,
+    fuse_ground,
+    ground_position,
+)
 from mtvideo.pipeline.history import TrackHistory
 
 #: the body height taken where the model's box height is unknown (m), for the distance to the
 #: body centre
 FALLBACK_BODY_HEIGHT_M = 1.72
+
+# -- where the feet are not seen: the network's distance blended with a height prior ------------
+
+#: height of each COCO keypoint above the ground, in statures: the simulator's means over walking
+#: and standing adults (``benchmarks/calibration.py --ratios``); NaN for the arms, which swing
+PART_HEIGHTS = np.array([0.903, 0.927, 0.927, 0.916, 0.916, 0.810, 0.810, np.nan, np.nan,
+                         np.nan, np.nan, 0.522, 0.522, 0.282, 0.282, 0.057, 0.057])  # fmt: skip
+#: the stature the height prior assumes (m)
+PRIOR_STATURE_M = 1.7
+#: least span of the keypoints the prior reads (statures), e.g. the head and the hips
+MIN_PRIOR_SPAN = 0.25
+
+
+def height_prior_distance(keypoints: np.ndarray, fy: float, factor: float) -> np.ndarray:
+    """(N,) distance from each person's pixel scale: the slope of the keypoints' image rows
+    against their heights in :data:`PART_HEIGHTS` (least squares over every keypoint seen,
+    so any part of the body serves, a crop included) gives pixels per stature ``p``, and
+    ``r = factor · fy · PRIOR_STATURE_M / p``; NaN where the keypoints span less than
+    :data:`MIN_PRIOR_SPAN` or point the wrong way."""
+    kps = np.asarray(keypoints, dtype=np.float64).reshape(-1, 17, 3)
+    use = (kps[..., 2] > 0) & np.isfinite(PART_HEIGHTS)
+    z = np.where(use, PART_HEIGHTS, 0.0)
+    v = np.where(use, kps[..., 1], 0.0)
+    n = np.maximum(use.sum(axis=1), 1)
+    dz = np.where(use, z - (z.sum(axis=1) / n)[:, None], 0.0)
+    dv = np.where(use, v - (v.sum(axis=1) / n)[:, None], 0.0)
+    var = np.square(dz).sum(axis=1)
+    with np.errstate(all="ignore"):
+        per_stature = -(dz * dv).sum(axis=1) / var
+        span = np.where(use, z, -np.inf).max(axis=1) - np.where(use, z, np.inf).min(axis=1)
+        r = factor * fy * PRIOR_STATURE_M / per_stature
+    return np.where((span >= MIN_PRIOR_SPAN) & (per_stature > 0), r, np.nan)
+
+
+def feet_seen(
+    keypoints: np.ndarray, boxes: np.ndarray, image_height: int | None, feet: FeetModel
+) -> np.ndarray:
+    """(N,) whether the feet are seen: an ankle at ``MIN_ANKLE_CONF`` and the box clear of the
+    lower image edge (the test of :func:`~mtvideo.pipeline.fusion.ground_position`)."""
+    _, seen = ankle_midpoint(np.asarray(keypoints, dtype=np.float64).reshape(-1, 17, 3))
+    if image_height is not None:
+        seen &= np.asarray(boxes, dtype=np.float64)[:, 3] < image_height - feet.box_edge_margin_px
+    return seen
+
+
+def feetless_distance(
+    r_net: np.ndarray, r_prior: np.ndarray, seen: np.ndarray, feet: FeetModel
+) -> np.ndarray:
+    """The distance of each person: the network's where the feet are seen, else its blend
+    ``w · r_net + (1 − w) · r_prior`` with the height prior (``feet.feetless_net_weight``)."""
+    w = feet.feetless_net_weight
+    blend = ~np.asarray(seen, bool) & np.isfinite(r_prior) & np.isfinite(r_net)
+    return np.where(blend, w * r_net + (1.0 - w) * np.where(blend, r_prior, 0.0), r_net)
 
 
 class GroundHistory:
@@ -169,10 +231,11 @@ class TrajectoryStage:
         xyz = loc.xyz_cam.astype(np.float64)[idx, last]  # (M, 3)
         r = loc.distance_m.astype(np.float64)[idx, last]
         b = loc.sigma_m.astype(np.float64)[idx, last]
+        current = windows[idx, last]
+        xyz, r, b = self._feetless(current, boxes, xyz, r, b)
         world = self.camera.cam_to_world(xyz)
         if not self.fuse:
             return world[:, :2], b, b, r
-        current = windows[idx, last]
         geo, geo_b, usable = ground_position(
             self.camera, current, boxes, self.pose_std_deg, self.feet, self.height_rel_std
         )
@@ -200,6 +263,23 @@ class TrajectoryStage:
         )
         centre = np.c_[xy, 0.5 * height]
         return xy, b, b_noise, np.linalg.norm(centre - self.camera.center_world, axis=1)
+
+    def _feetless(self, current, boxes, xyz, r, b):
+        """Where the feet are not seen, the network's position moved along its ray to the blend
+        of its distance with the height prior; b grows to the blend's own relative error."""
+        if self.feet.feetless_net_weight >= 1.0 or not len(r):
+            return xyz, r, b
+        size = self.camera.image_size
+        seen = feet_seen(current, boxes, None if size is None else size[1], self.feet)
+        prior = height_prior_distance(current, float(self.K[1, 1]), self.feet.prior_factor)
+        r_new = feetless_distance(r, prior, seen, self.feet)
+        moved = r_new != r
+        if not moved.any():
+            return xyz, r, b
+        xyz = xyz.copy()
+        xyz[moved] *= (r_new[moved] / np.maximum(r[moved], 1e-6))[:, None]
+        b = np.where(moved, np.maximum(b, self.feet.feetless_b_rel * r_new), b)
+        return xyz, r_new, b
 
     def _motion(self, steps: np.ndarray, n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         m = len(n)
