@@ -25,6 +25,9 @@ and as detected), the shipped localizer, the height prior of ``pipeline/localize
 blend out of fold, and fits the blend's constants (``FEETLESS_NET_WEIGHT``, ``PRIOR_FACTOR``,
 ``FEETLESS_B_REL`` in ``pipeline/fusion.py``).
 
+``python benchmarks/ground.py --kitti-feet ../shared/data/kitti_pifpaf/train.json`` measures the
+box padding against KITTI's 3D boxes and the feet's BEV error for box weights 0…1.
+
 ``python benchmarks/ground.py --kitti ../shared/data/kitti_pifpaf/train.json [POSE_STD_DEG]``
 checks the ankle path and its uncertainty on real OpenPifpaf keypoints instead (KITTI's level
 camera 1.65 m above the road; no boxes there, so the ankles alone, with the keypoints' extent as
@@ -268,9 +271,79 @@ def feetless(path: Path, folds: int = 5, seed: int = 0) -> dict:
     return out
 
 
+# -- the box padding and the box weight, away from the example clip (issue 25) ------------------
+
+
+def kitti_feet(path: Path, max_depth_m: float = 40.0) -> dict:
+    """On KITTI ``train.json``: where the real ground and head top lie relative to OpenPifpaf's
+    keypoint box (the 3D box's bottom and top projected at the person's depth), in the padding
+    rule's units (the keypoint box's larger side ``L``), against ``PAD_BOTTOM``/``PAD_TOP``; then
+    the feet's BEV error with the box bottom weighted 0…1 against the ankles, the tracker's box
+    padded by the shipped and by the measured bottom padding (the camera level, at its height
+    above each person's ground)."""
+    import json as _json
+
+    from mtvideo.model.convert import from_kitti_json
+    from mtvideo.model.geometry import intrinsics_from_normalized
+    from mtvideo.tracking.poses import DEFAULT_PADDING, BoxPadding, boxes_from_keypoints
+
+    d = _json.loads(path.read_text())["train"]
+    X, Y = np.asarray(d["X"], float), np.asarray(d["Y"], float)
+    kps = np.asarray(d["kps"], float).reshape(len(X), 3, 17).transpose(0, 2, 1)
+    bottom, top = [], []
+    for i in range(len(X)):
+        K = intrinsics_from_normalized(X[i], kps[i, :, :2])
+        z, r, psi, h = Y[i, 2], Y[i, 3], Y[i, 1], Y[i, 4]
+        seen = kps[i, :, 2] > 0
+        if z > max_depth_m or seen.sum() < 2 or kps[i, 15:17, 2].max() < fusion.MIN_ANKLE_CONF:
+            continue
+        y_ground = r * np.cos(psi)
+        v_ground = K[1, 2] + K[1, 1] * y_ground / z
+        v_top = K[1, 2] + K[1, 1] * (y_ground - h) / z
+        u, v = kps[i, seen, 0], kps[i, seen, 1]
+        side = max(u.max() - u.min(), v.max() - v.min())
+        bottom.append((v_ground - v.max()) / side)
+        top.append((v.min() - v_top) / side)
+    out: dict = {"instances_with_ankles": len(bottom)}
+    for name, vals, shipped in (("bottom", bottom, DEFAULT_PADDING.bottom),
+                                ("top", top, DEFAULT_PADDING.top)):  # fmt: skip
+        q = np.percentile(vals, [25, 50, 75])
+        out[f"pad_{name}"] = {"median": round(float(q[1]), 3), "iqr": [round(float(q[0]), 3),
+                              round(float(q[2]), 3)], "shipped": shipped}  # fmt: skip
+    data = from_kitti_json(path)
+    k = np.array(data.keypoints[:, 0], np.float64)
+    truth = np.asarray(data.pos_world)[:, 0, :2]
+    measured = BoxPadding(top=DEFAULT_PADDING.top, bottom=out["pad_bottom"]["median"],
+                          side=DEFAULT_PADDING.side)  # fmt: skip
+    for label, padding in (("shipped padding", DEFAULT_PADDING), ("measured padding", measured)):
+        boxes = boxes_from_keypoints(k, padding=padding)
+        rows = {}
+        for w in (0.0, 0.25, 0.5, 0.75, 1.0):
+            errs = []
+            for i in range(len(k)):
+                # the camera's height above this person's own ground (the label's box bottom),
+                # not the rig's nominal 1.65 m: a sloping road would otherwise bias every cue
+                centre = np.r_[data.cam_center[i, 0][:2], Y[i, 3] * np.cos(Y[i, 1])]
+                cam = Camera(K=np.asarray(data.K[i], np.float64),
+                             R_world_from_cam=data.R_world_from_cam[i, 0],
+                             center_world=centre)  # fmt: skip
+                feet = fusion.FeetModel(box_weight=w)
+                xy, _, ok = fusion.ground_position(cam, k[i : i + 1], boxes[i : i + 1], 0.0, feet)
+                if ok[0] and np.linalg.norm(truth[i] - cam.center_world[:2]) <= max_depth_m:
+                    errs.append(float(np.linalg.norm(xy[0] - truth[i])))
+            rows[f"box_weight {w}"] = {"usable": len(errs),
+                                       "bev_median_m": round(float(np.median(errs)), 3),
+                                       "bev_mean_m": round(float(np.mean(errs)), 3)}  # fmt: skip
+        out[label] = rows
+    return out
+
+
 def main() -> None:
     if len(sys.argv) == 2 and sys.argv[1] == "--synth":
         print(json.dumps(synth(), indent=2))
+        return
+    if len(sys.argv) == 3 and sys.argv[1] == "--kitti-feet":
+        print(json.dumps(kitti_feet(Path(sys.argv[2])), indent=2))
         return
     if len(sys.argv) == 3 and sys.argv[1] == "--feetless":
         print(json.dumps(feetless(Path(sys.argv[2])), indent=2))
