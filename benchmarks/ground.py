@@ -25,6 +25,12 @@ and as detected), the shipped localizer, the height prior of ``pipeline/localize
 blend out of fold, and fits the blend's constants (``FEETLESS_NET_WEIGHT``, ``PRIOR_FACTOR``,
 ``FEETLESS_B_REL`` in ``pipeline/fusion.py``).
 
+``python benchmarks/ground.py --clip-feetless examples/campus_walk.mp4 POSES
+../shared/data/clips/campus_walk.gt.txt --camera examples/campus_walk.camera.json [--keep 0.7]``
+runs ``process`` on the example clip's poses with every box cut to its top 70 % (a check only):
+the blend against the network alone. ``python benchmarks/ground.py --yolo-localizer SYNTH_DIR``
+scores the shipped file's two localizers on ``mtvideo synth`` data through YOLO's keypoint rule.
+
 ``python benchmarks/ground.py --kitti-feet ../shared/data/kitti_pifpaf/train.json`` measures the
 box padding against KITTI's 3D boxes and the feet's BEV error for box weights 0…1.
 
@@ -338,9 +344,95 @@ def kitti_feet(path: Path, max_depth_m: float = 40.0) -> dict:
     return out
 
 
+def _crop_poses(poses: Path, out: Path, keep: float) -> None:
+    """``poses`` with every person's box cut to its top ``keep`` share and the keypoints below
+    the cut dropped (a crop by the frame or an obstacle), written to ``out`` with its meta."""
+    from mtvideo.pose.jsonio import PoseJsonlWriter, read_poses
+    from mtvideo.pose.types import Person
+
+    meta = Path(f"{poses}.meta.json")
+    if meta.is_file():
+        Path(f"{out}.meta.json").write_text(meta.read_text())
+    if keep >= 1.0:  # no crop: the poses as they are
+        out.write_bytes(poses.read_bytes())
+        return
+    with PoseJsonlWriter(out) as sink:
+        for frame in read_poses(poses):
+            people = []
+            for p in frame.people:
+                box = np.array(p.bbox, np.float64)
+                cut = box[1] + keep * (box[3] - box[1])
+                k = np.array(p.keypoints, np.float64)
+                k[k[:, 1] > cut] = 0.0
+                people.append(Person(keypoints=k, bbox=np.r_[box[:3], cut], score=p.score))
+            sink.write(frame.index, frame.time_s, people)
+
+
+def clip_feetless(args: argparse.Namespace) -> dict:
+    """The example clip (a check only) with every person's box cut to its top ``--keep`` share:
+    ``process`` with the camera file, the blend of ``pipeline/localize.py`` against the network
+    alone (``feetless_net_weight`` 1), scored with ``evaluate-trajectories``' code."""
+    import tempfile
+
+    from mtvideo.pipeline import process_video
+    from mtvideo.pipeline.settings import (
+        CameraSettings,
+        ModelSettings,
+        OutputSettings,
+        PoseSettings,
+        ProcessSettings,
+    )
+
+    gt = read_gt3d(args.gt)
+    camera = Camera.from_file(args.camera)
+    out: dict = {"keep": args.keep}
+    with tempfile.TemporaryDirectory() as tmp:
+        cut = Path(tmp) / "cut.poses.jsonl"
+        _crop_poses(args.poses, cut, args.keep)
+        for label, w in (("blend", fusion.FEETLESS_NET_WEIGHT), ("network alone", 1.0)):
+            settings = ProcessSettings(
+                pose=PoseSettings(poses_file=cut),
+                camera=CameraSettings(file=args.camera),
+                model=ModelSettings(feet=fusion.FeetModel(feetless_net_weight=w)),
+                output=OutputSettings(dir=Path(tmp) / label, video=False, formats=("csv",)),
+            )
+            process_video(args.video, settings)
+            rows = read_tracks_csv(Path(tmp) / label / f"{args.video.stem}.tracks.csv")
+            res = evaluate_trajectories(rows, gt, camera_truth=camera, tracking=False)
+            out[label] = {
+                "bev_error_m": res["bev_error_m"],
+                "distance_error": res["distance_error"],
+            }
+    return out
+
+
+def yolo_localizer(synth_dir: Path) -> dict:
+    """The shipped file's two localizers (LK2's, the default; LK's, used for YOLO keypoints) on
+    simulated data (``mtvideo synth``; every split), through YOLO's keypoint rule (0.5, at which
+    the simulator's missing rates are YOLO's): which one to use for YOLO, away from the clip."""
+    from mtvideo.model import load_model
+    from mtvideo.model.data import TrajectoryData, read_dataset
+    from mtvideo.model.evaluate import evaluate
+    from mtvideo.pose.base import model_keypoint_threshold
+
+    data = TrajectoryData.concat([read_dataset(synth_dir, s) for s in ("train", "val", "test")])
+    out: dict = {"sequences": len(data.keypoints)}
+    for label, backend in (("LK2 (default)", "openpifpaf"), ("LK (used for YOLO)", "yolo")):
+        res = evaluate(load_model(None, backend=backend), data,
+                       kp_threshold=model_keypoint_threshold("yolo"))  # fmt: skip
+        o = res.overall
+        out[label] = {"loc_ade_m": round(o.loc_ade, 3), "dist_err_m": round(o.dist_err, 3),
+                      "dist_rel_err_pct": round(o.dist_rel_err, 2),
+                      "coverage": round(o.dist_coverage, 3)}  # fmt: skip
+    return out
+
+
 def main() -> None:
     if len(sys.argv) == 2 and sys.argv[1] == "--synth":
         print(json.dumps(synth(), indent=2))
+        return
+    if len(sys.argv) == 3 and sys.argv[1] == "--yolo-localizer":
+        print(json.dumps(yolo_localizer(Path(sys.argv[2])), indent=2))
         return
     if len(sys.argv) == 3 and sys.argv[1] == "--kitti-feet":
         print(json.dumps(kitti_feet(Path(sys.argv[2])), indent=2))
@@ -351,6 +443,15 @@ def main() -> None:
     if len(sys.argv) in (3, 4) and sys.argv[1] == "--kitti":
         pose_std = float(sys.argv[3]) if len(sys.argv) == 4 else 0.0
         print(json.dumps(kitti(Path(sys.argv[2]), pose_std), indent=2))
+        return
+    if len(sys.argv) > 1 and sys.argv[1] == "--clip-feetless":
+        cp = argparse.ArgumentParser(prog="ground.py --clip-feetless")
+        cp.add_argument("video", type=Path)
+        cp.add_argument("poses", type=Path)
+        cp.add_argument("gt", type=Path)
+        cp.add_argument("--camera", type=Path, required=True)
+        cp.add_argument("--keep", type=float, default=0.7, help="share of each box kept (1: all)")
+        print(json.dumps(clip_feetless(cp.parse_args(sys.argv[2:])), indent=2))
         return
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("tracks", type=Path)
