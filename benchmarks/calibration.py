@@ -297,6 +297,10 @@ def sim_rows(args: argparse.Namespace) -> list[dict]:
          _redraw_level if i >= args.sim else functools.partial(_redraw_tilted, args.lens_fraction))
         for i, c in enumerate(cams)
     ]  # fmt: skip
+    # the level cameras spread among the tilted ones, so that a run cut short holds both kinds
+    spacing = max(1, args.sim // max(args.level, 1))
+    order = sorted(range(len(jobs)), key=lambda i: i if i < args.sim else (i - args.sim) * spacing)
+    jobs = [jobs[i] for i in order]
     t0 = time.perf_counter()
     rows: list[dict] = []
     out = open(args.jsonl, "w") if args.jsonl else None  # noqa: SIM115 - kept open while running
