@@ -68,8 +68,7 @@ class CrowdCamera:
 
 @lru_cache(maxsize=4)
 def track_pool(eth_ucy: str, span_s: float) -> TrackPool:
-    """Every ETH/UCY track of at least ``span_s`` seconds, plus standing copies (one process
-    reads the files once)."""
+    """Every ETH/UCY track of at least ``span_s`` seconds (one process reads the files once)."""
     tracks = load_scenes(eth_ucy, SCENES)
     return TrackPool(tracks, span_s)
 
