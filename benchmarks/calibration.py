@@ -373,8 +373,12 @@ def sim_table(rows: list[dict]) -> None:
     if level:
         back = [r for r in level if not r["ok"]]
         print(f"\nlevel cameras (pitch −1…2°): {len(back)} of {len(level)} fell back")
-        for reason in sorted({r["reason"] for r in back}):
-            print(f"  {sum(r['reason'] == reason for r in back):3d} × {reason}")
+        kinds = [r["reason"].split(":")[0] for r in back]  # the reason without its numbers
+        for kind in sorted(set(kinds)):
+            print(f"  {kinds.count(kind):3d} × {kind}")
+        for r in (r for r in level if r["ok"]):
+            print(f"  calibrated although level: pitch {r['pitch']:.1f}°, k1 {r['k1']:.2f}, "
+                  f"FOV error {r['hfov_%']:+.0f} %")  # fmt: skip
     redrawn = sum(r["redraws"] > 0 for r in rows)
     print(f"cameras redrawn because no crowd fitted in their view: {redrawn}")
 
