@@ -370,8 +370,9 @@ def _crop_poses(poses: Path, out: Path, keep: float) -> None:
 
 def clip_feetless(args: argparse.Namespace) -> dict:
     """The example clip (a check only) with every person's box cut to its top ``--keep`` share:
-    ``process`` with the camera file, the blend of ``pipeline/localize.py`` against the network
-    alone (``feetless_net_weight`` 1), scored with ``evaluate-trajectories``' code."""
+    ``process`` with the camera file (or self-calibrated), the blend of ``pipeline/localize.py``
+    against the network alone (``feetless_net_weight`` 1), scored with ``evaluate-trajectories``'
+    code (in the self-calibrated frame through the true camera with ``--self-calibrated``)."""
     import tempfile
 
     from mtvideo.pipeline import process_video
@@ -392,17 +393,14 @@ def clip_feetless(args: argparse.Namespace) -> dict:
         for label, w in (("blend", fusion.FEETLESS_NET_WEIGHT), ("network alone", 1.0)):
             settings = ProcessSettings(
                 pose=PoseSettings(poses_file=cut),
-                camera=CameraSettings(file=args.camera),
+                camera=CameraSettings(file=None if args.self_calibrated else args.camera),
                 model=ModelSettings(feet=fusion.FeetModel(feetless_net_weight=w)),
                 output=OutputSettings(dir=Path(tmp) / label, video=False, formats=("csv",)),
             )
             process_video(args.video, settings)
             rows = read_tracks_csv(Path(tmp) / label / f"{args.video.stem}.tracks.csv")
             res = evaluate_trajectories(rows, gt, camera_truth=camera, tracking=False)
-            out[label] = {
-                "bev_error_m": res["bev_error_m"],
-                "distance_error": res["distance_error"],
-            }
+            out[label] = {key: res[key] for key in ("bev_error_m", "distance_error", "prediction")}
     return out
 
 
@@ -427,23 +425,12 @@ def yolo_localizer(synth_dir: Path) -> dict:
     return out
 
 
-def main() -> None:
-    if len(sys.argv) == 2 and sys.argv[1] == "--synth":
-        print(json.dumps(synth(), indent=2))
-        return
-    if len(sys.argv) == 3 and sys.argv[1] == "--yolo-localizer":
-        print(json.dumps(yolo_localizer(Path(sys.argv[2])), indent=2))
-        return
-    if len(sys.argv) == 3 and sys.argv[1] == "--kitti-feet":
-        print(json.dumps(kitti_feet(Path(sys.argv[2])), indent=2))
-        return
-    if len(sys.argv) == 3 and sys.argv[1] == "--feetless":
-        print(json.dumps(feetless(Path(sys.argv[2])), indent=2))
-        return
-    if len(sys.argv) in (3, 4) and sys.argv[1] == "--kitti":
-        pose_std = float(sys.argv[3]) if len(sys.argv) == 4 else 0.0
-        print(json.dumps(kitti(Path(sys.argv[2]), pose_std), indent=2))
-        return
+def _issue25_modes() -> dict | None:
+    """The measurements of issue 25 (``--yolo-localizer``, ``--kitti-feet``, ``--feetless``,
+    ``--clip-feetless``), or None when the command line asks for another one."""
+    one = {"--yolo-localizer": yolo_localizer, "--kitti-feet": kitti_feet, "--feetless": feetless}
+    if len(sys.argv) == 3 and sys.argv[1] in one:
+        return one[sys.argv[1]](Path(sys.argv[2]))
     if len(sys.argv) > 1 and sys.argv[1] == "--clip-feetless":
         cp = argparse.ArgumentParser(prog="ground.py --clip-feetless")
         cp.add_argument("video", type=Path)
@@ -451,7 +438,24 @@ def main() -> None:
         cp.add_argument("gt", type=Path)
         cp.add_argument("--camera", type=Path, required=True)
         cp.add_argument("--keep", type=float, default=0.7, help="share of each box kept (1: all)")
-        print(json.dumps(clip_feetless(cp.parse_args(sys.argv[2:])), indent=2))
+        cp.add_argument(
+            "--self-calibrated", action="store_true", help="process without the camera file"
+        )
+        return clip_feetless(cp.parse_args(sys.argv[2:]))
+    return None
+
+
+def main() -> None:
+    if len(sys.argv) == 2 and sys.argv[1] == "--synth":
+        print(json.dumps(synth(), indent=2))
+        return
+    if len(sys.argv) in (3, 4) and sys.argv[1] == "--kitti":
+        pose_std = float(sys.argv[3]) if len(sys.argv) == 4 else 0.0
+        print(json.dumps(kitti(Path(sys.argv[2]), pose_std), indent=2))
+        return
+    measured = _issue25_modes()
+    if measured is not None:
+        print(json.dumps(measured, indent=2))
         return
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("tracks", type=Path)
