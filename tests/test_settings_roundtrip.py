@@ -27,7 +27,12 @@ def _changed() -> ProcessSettings:
         ),
         camera=CameraSettings(Path("c.json"), False, 1.8, 50.0, 4.0),
         model=ModelSettings(
-            Path("m.pt"), False, 0.5, 3.0, FeetModel(0.2, 0.4, 0.1, 0.3, 5.0, 2.0, True), "cv"
+            Path("m.pt"),
+            False,
+            0.5,
+            3.0,
+            FeetModel(0.2, 0.4, 0.1, 0.3, 5.0, 2.0, True, 0.5, 0.9, 0.2),
+            "cv",
         ),
         output=OutputSettings(Path("out"), ("parquet",), False, True),
         device="cpu",
