@@ -6,6 +6,7 @@ docs/calibration.md.
     python benchmarks/calibration.py --ratios                   # keypoint heights of the bodies
     python benchmarks/calibration.py --kitti-ratios             # ... of real OpenPifpaf people
     python benchmarks/calibration.py --lenses                   # ... through barrel lenses
+    python benchmarks/calibration.py --timing [--poses FILE]    # CPU seconds, 40 / 600 frames
     python benchmarks/calibration.py ... --no-facing            # ablation: no per-person facing
     python benchmarks/calibration.py ... --no-lens              # ablation: a pinhole fit
     python benchmarks/calibration.py --sim 200 [--people 5-40] [--level 20] [--workers 2]
@@ -160,6 +161,31 @@ def clip(poses: Path, bootstrap: int) -> None:
                 f"height {100 * (est['height_m'] / h - 1):+.1f} %  "
                 f"pitch {est['pitch_deg'] - p:+.2f}°  roll {est['roll_deg'] - r:+.2f}°"
             )
+
+
+def timing(poses: Path | None, seed: int) -> None:
+    """CPU seconds of one ``self_calibrate`` (default bootstrap) on 40- and 600-frame clips:
+    simulated crowds (20 people, 7 fps), and with ``--poses`` the example clip's first 40
+    frames and its 150 frames looped to 600 (times continued)."""
+    cases = []
+    for frames in (40, 600):
+        crowd = simulated_crowd(np.random.default_rng(seed), 7.0, 16.5, 3.0, 36.0, 20, frames, 7.0)
+        cases.append((f"simulated, 20 people, {frames} frames", crowd.frames, crowd.image_size))
+    if poses is not None:
+        from mtvideo.pose.jsonio import read_poses
+
+        clip = [(f.time_s, f.people) for f in read_poses(poses)]
+        span = len(clip) / 7.0
+        looped = [(t + k * span, p) for k in range(4) for t, p in clip]
+        cases.append(("example clip, first 40 frames", clip[:40], (768, 576)))
+        cases.append((f"example clip looped, {len(looped)} frames", looped, (768, 576)))
+    print("| clip | observations used | CPU s | ok |")
+    print("|---|---|---|---|")
+    for label, frames, size in cases:
+        t0 = time.process_time()
+        res = self_calibrate(frames, size)
+        cpu = time.process_time() - t0
+        print(f"| {label} | {res.n_observations} | {cpu:.2f} | {res.ok} |")
 
 
 def ratios(n: int, seed: int) -> None:
@@ -409,6 +435,7 @@ def main() -> None:
     ap.add_argument("--clip", action="store_true")
     ap.add_argument("--poses", type=Path, help="poses of the example clip (mtvideo poses -o)")
     ap.add_argument("--ratios", action="store_true")
+    ap.add_argument("--timing", action="store_true", help="CPU seconds on 40 and 600 frames")
     ap.add_argument(
         "--kitti-ratios",
         type=Path,
@@ -454,7 +481,9 @@ def main() -> None:
         from mtvideo.calibration import people
 
         people.FIT_LENS = False
-    if args.ratios:
+    if args.timing:
+        timing(args.poses, args.seed)
+    elif args.ratios:
         ratios(4000, args.seed)
     elif args.kitti_ratios:
         kitti_ratios(args.kitti_ratios)

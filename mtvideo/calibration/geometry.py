@@ -100,26 +100,13 @@ def simple_camera(
 
 
 def rotations(pitch_rad: np.ndarray, roll_rad: np.ndarray) -> np.ndarray:
-    """R_world_from_cam (..., 3, 3) of simple poses, vectorised (same as ``_rotation_level``)."""
+    """R_world_from_cam (..., 3, 3) of simple poses, vectorised (same as ``_rotation_level``):
+    ``base @ pitch @ roll`` multiplied out, so that one camera costs no array stacking."""
     p = np.asarray(pitch_rad, dtype=np.float64)
     r = np.asarray(roll_rad, dtype=np.float64)
     cp, sp, cr, sr = np.cos(p), np.sin(p), np.cos(r), np.sin(r)
-    zero, one = np.zeros_like(p), np.ones_like(p)
-    base = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
-    pitch = np.stack(
-        [
-            np.stack([one, zero, zero], -1),
-            np.stack([zero, cp, sp], -1),
-            np.stack([zero, -sp, cp], -1),
-        ],
-        -2,
-    )
-    roll = np.stack(
-        [
-            np.stack([cr, -sr, zero], -1),
-            np.stack([sr, cr, zero], -1),
-            np.stack([zero, zero, one], -1),
-        ],
-        -2,
-    )
-    return base @ pitch @ roll
+    R = np.empty((*p.shape, 3, 3))
+    R[..., 0, 0], R[..., 0, 1], R[..., 0, 2] = cr, -sr, 0.0
+    R[..., 1, 0], R[..., 1, 1], R[..., 1, 2] = -sp * sr, -sp * cr, cp
+    R[..., 2, 0], R[..., 2, 1], R[..., 2, 2] = -cp * sr, -cp * cr, -sp
+    return R

@@ -106,28 +106,44 @@ class Observations:
         )
 
 
+def parts_of(
+    keypoints: np.ndarray, min_confidence: float = MIN_CONFIDENCE
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Parts of M people at once, from their keypoints (M, 17, 3): uv (M, P, 2), relative
+    spread (M, P), ratio (M, P), mask (M, P) and usable (M,): head and ankles found, the head
+    above the ankles. Vectorised, so that every frame of a long clip costs little."""
+    kps = np.asarray(keypoints, dtype=np.float64).reshape(-1, 17, 3)
+    m, n = len(kps), len(PARTS)
+    conf = np.where(kps[..., 2] >= min_confidence, kps[..., 2], 0.0)
+    uv, rel, ratio = np.zeros((m, n, 2)), np.ones((m, n)), np.zeros((m, n))
+    mask = np.zeros((m, n), bool)
+    for p, (_, idx, both, one) in enumerate(PARTS):
+        w = conf[:, list(idx)]
+        found = w > 0
+        total = w.sum(1)
+        mask[:, p] = total > 0
+        safe = np.where(mask[:, p], total, 1.0)
+        uv[:, p] = np.einsum("mk,mkc->mc", w, kps[:, list(idx), :2]) / safe[:, None]
+        ratio[:, p] = w @ np.array([KEYPOINT_RATIOS[k] for k in idx]) / safe
+        if p == HEAD:  # an eye and an ear
+            paired = (found[:, 1] | found[:, 2]) & (found[:, 3] | found[:, 4])
+        else:
+            paired = found.sum(1) >= 2
+        mean_w = total / np.maximum(found.sum(1), 1)
+        rel[:, p] = np.where(paired, both, one) / np.sqrt(np.maximum(mean_w, 0.3))
+        rel[~mask[:, p], p] = 1.0
+        uv[~mask[:, p], p] = 0.0
+    usable = mask[:, HEAD] & mask[:, ANKLES] & (uv[:, HEAD, 1] < uv[:, ANKLES, 1])
+    return uv, rel, ratio, mask, usable
+
+
 def person_parts(
     keypoints: np.ndarray, min_confidence: float = MIN_CONFIDENCE
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
     """Parts of one person (uv (P, 2), relative spread (P,), ratio (P,), mask (P,)), or None
     when the head or the ankles are missing or the head is not above the ankles."""
-    kps = np.asarray(keypoints, dtype=np.float64)
-    found = kps[:, 2] >= min_confidence
-    n = len(PARTS)
-    uv, rel, ratio, mask = np.zeros((n, 2)), np.ones(n), np.zeros(n), np.zeros(n, bool)
-    for p, (_, idx, both, one) in enumerate(PARTS):
-        sel = [k for k in idx if found[k]]
-        if not sel:
-            continue
-        w = kps[sel, 2]
-        uv[p] = (kps[sel, :2] * w[:, None]).sum(0) / w.sum()
-        ratio[p] = float(np.dot(w, [KEYPOINT_RATIOS[k] for k in sel]) / w.sum())
-        paired = len(sel) >= 2 if p != HEAD else (found[1] or found[2]) and (found[3] or found[4])
-        rel[p] = (both if paired else one) / np.sqrt(max(float(w.mean()), 0.3))
-        mask[p] = True
-    if not (mask[HEAD] and mask[ANKLES]) or uv[HEAD, 1] >= uv[ANKLES, 1]:
-        return None
-    return uv, rel, ratio, mask
+    uv, rel, ratio, mask, usable = parts_of(keypoints, min_confidence)
+    return (uv[0], rel[0], ratio[0], mask[0]) if usable[0] else None
 
 
 def extract(
@@ -136,35 +152,21 @@ def extract(
     min_size_px: float = 20.0,
 ) -> Observations:
     """Observations of every usable person of every frame, linked into tracks."""
-    rows: list[tuple] = []
-    for f, (time_s, people) in enumerate(frames):
+    kps, frame, time_s = [], [], []
+    for f, (t, people) in enumerate(frames):
         for person in people:
-            parts = person_parts(person.keypoints, min_confidence)
-            if parts is None:
-                continue
-            uv, rel, ratio, mask = parts
-            size = float(np.linalg.norm(uv[ANKLES] - uv[HEAD]))
-            if size < min_size_px:
-                continue
-            span = size / SPAN_RATIO  # pixels per stature
-            sigma = rel * span + NOISE_FLOOR_PX
-            rows.append((uv, sigma, ratio, mask, f, float(time_s), size))
-    if not rows:
-        n = len(PARTS)
-        return Observations(
-            np.zeros((0, n, 2)),
-            np.zeros((0, n)),
-            np.zeros((0, n)),
-            np.zeros((0, n), bool),
-            np.zeros(0, np.int64),
-            np.zeros(0),
-            np.zeros(0, np.int64),
-            np.zeros(0),
-        )
-    uv, sigma, ratio, mask, frame, time_s, size = (np.array(c) for c in zip(*rows, strict=True))
-    frame = frame.astype(np.int64)
-    track = link_tracks(uv[:, ANKLES], size, frame, time_s)
-    return Observations(uv, sigma, ratio, mask, frame, time_s, track, size)
+            kps.append(np.asarray(person.keypoints, dtype=np.float64).reshape(17, 3))
+            frame.append(f)
+            time_s.append(float(t))
+    uv, rel, ratio, mask, usable = parts_of(np.array(kps).reshape(-1, 17, 3), min_confidence)
+    size = np.linalg.norm(uv[:, ANKLES] - uv[:, HEAD], axis=-1)
+    keep = usable & (size >= min_size_px)
+    sigma = rel * (size / SPAN_RATIO)[:, None] + NOISE_FLOOR_PX  # span: pixels per stature
+    frame_a = np.asarray(frame, np.int64)[keep]
+    time_a = np.asarray(time_s, np.float64)[keep]
+    uv, size = uv[keep], size[keep]
+    track = link_tracks(uv[:, ANKLES], size, frame_a, time_a)
+    return Observations(uv, sigma[keep], ratio[keep], mask[keep], frame_a, time_a, track, size)
 
 
 def link_tracks(
@@ -226,3 +228,20 @@ def collapse_static(
             keep[idx] = False
             keep[mid] = True
     return obs.subset(keep), static
+
+
+def thin(obs: Observations, max_n: int, run: int = 3) -> Observations:
+    """At most about ``max_n`` observations, every person kept: each track's observations in
+    time order, runs of ``run`` consecutive ones taken at an even stride, so that every kept
+    observation still has its neighbours for the walking direction. A long clip then costs the
+    fit no more than a short one."""
+    if len(obs) <= max_n:
+        return obs
+    order = np.lexsort((obs.time_s, obs.track))
+    position = np.empty(len(obs), np.int64)  # rank of each observation within its track
+    starts = np.r_[0, np.flatnonzero(np.diff(obs.track[order])) + 1]
+    counts = np.diff(np.r_[starts, len(obs)])
+    position[order] = np.arange(len(obs)) - np.repeat(starts, counts)
+    stride = int(np.ceil(len(obs) / max_n))
+    keep = (position // run) % stride == 0
+    return obs.subset(np.flatnonzero(keep))

@@ -30,15 +30,18 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import least_squares, minimize
-from scipy.sparse import lil_matrix
 
 from mtvideo.calibration.geometry import rotations
-from mtvideo.calibration.observations import ANKLES, HEAD, SPAN_RATIO, Observations
+from mtvideo.calibration.linearized import person_influence
+from mtvideo.calibration.observations import ANKLES, HEAD, Observations
+from mtvideo.calibration.people_jacobian import jacobian
 
 #: Relative sideways spread of a person's head-to-ankle line about the true vertical (walking).
 _LEAN_SPREAD = 0.05
 #: Focal lengths searched, as horizontal fields of view (degrees).
 _HFOV_SEARCH = (10.0, 150.0)
+#: Observations scored on the initial camera's grid (an evenly spread sample).
+_GRID_OBSERVATIONS = 300
 
 
 @dataclass(frozen=True)
@@ -54,6 +57,9 @@ class Fit:
     inlier: np.ndarray  # (N,) bool: observation agrees with the fit
     rms_px: float  # RMS reprojection error of the inliers' points
     k1: float = 0.0  # the lens's radial distortion (OpenCV's first coefficient)
+    #: (n_tracks, 5) each person's linearised influence on [log f, pitch, roll, log h, k1]
+    #: (see :mod:`mtvideo.calibration.linearized`), or None when not asked for
+    influence: np.ndarray | None = None
 
     @property
     def x0(self) -> np.ndarray:
@@ -90,16 +96,13 @@ def relative_statures(
     w, h = image_size
 
     def slope(uv: np.ndarray) -> np.ndarray:
-        ray = np.stack(
-            [
-                (uv[:, 0] - w / 2)[None] / focal[:, None],
-                (uv[:, 1] - h / 2)[None] / focal[:, None],
-                np.ones((len(focal), len(uv))),
-            ],
-            -1,
+        # world ray of each pixel, R @ [x, y, 1], by broadcasting (a batched einsum is slower)
+        x = (uv[:, 0] - w / 2)[None] / focal[:, None]
+        y = (uv[:, 1] - h / 2)[None] / focal[:, None]
+        wx, wy, wz = (
+            R[:, k, 0, None] * x + R[:, k, 1, None] * y + R[:, k, 2, None] for k in range(3)
         )
-        ray = np.einsum("cij,cnj->cni", R, ray)
-        return ray[..., 2] / np.maximum(np.hypot(ray[..., 0], ray[..., 1]), 1e-12)
+        return wz / np.maximum(np.hypot(wx, wy), 1e-12)
 
     a, b = slope(obs.foot), slope(obs.head)
     ra, rh = obs.ratio[:, ANKLES], obs.ratio[:, HEAD]
@@ -132,6 +135,10 @@ def initial_camera(
     w = image_size[0]
     if len(obs) > 1500:  # the score is an average: a spread sample is as good
         obs = obs.subset(np.linspace(0, len(obs) - 1, 1500).astype(int))
+    # the grid only has to find the basin: a smaller spread sample finds it
+    grid_obs = obs
+    if len(obs) > _GRID_OBSERVATIONS:
+        grid_obs = obs.subset(np.linspace(0, len(obs) - 1, _GRID_OBSERVATIONS).astype(int))
     hfov = np.geomspace(*_HFOV_SEARCH, 18)
     focal = w / 2 / np.tan(np.radians(hfov) / 2)
     pitch = np.radians(np.arange(-10.0, 50.1, 2.5))
@@ -140,7 +147,7 @@ def initial_camera(
     F, P, Rr = F.ravel(), P.ravel(), Rr.ravel()
     scores = np.concatenate(
         [
-            _grid_scores(obs, image_size, F[i : i + 256], P[i : i + 256], Rr[i : i + 256])
+            _grid_scores(grid_obs, image_size, F[i : i + 256], P[i : i + 256], Rr[i : i + 256])
             for i in range(0, len(F), 256)
         ]
     )
@@ -208,6 +215,12 @@ K1_PRIOR_SD = 0.1
 K1_MAX = 0.0
 #: The fitted lens stays monotonic out to the image corners: ``1 + 3·k1·r²`` above this there.
 _LENS_MONOTONIC = 0.25
+#: Evaluations of the first refinement (it only places the ground points for the walking motion)
+#: and of the final one: along the flat valley of focal length against distance the solver can
+#: crawl for 150 evaluations; the caps bound the cost (simulator: same calibrated cases, errors
+#: within the spread of the uncapped fit).
+_FIRST_NFEV = 20
+_FINAL_NFEV = 60
 #: Below this speed (m/s) the walking direction is unknown and no offset is modelled.
 _MIN_SPEED = 0.3
 
@@ -332,30 +345,6 @@ class _Problem:
         of the lens."""
         return np.r_[np.zeros(self.n_face), np.full(self.n_lens, k1)]
 
-    def sparsity(self) -> lil_matrix:
-        m = 2 * len(self.obs_i) + self.t + self.n_face + self.n_lens
-        A = lil_matrix((m, 4 + 2 * self.n + self.t + self.n_face + self.n_lens), dtype=np.int8)
-        rows = np.arange(2 * len(self.obs_i))
-        oi = np.repeat(self.obs_i, 2)
-        tr = np.repeat(self.track, 2)
-        for k in range(4):
-            A[rows, k] = 1
-        A[rows, 4 + oi] = 1
-        A[rows, 4 + self.n + oi] = 1
-        A[rows, 4 + 2 * self.n + tr] = 1
-        prior_rows = 2 * len(self.obs_i) + np.arange(self.t)
-        A[prior_rows, 4 + 2 * self.n + np.arange(self.t)] = 1
-        if self.n_face:
-            col = 4 + 2 * self.n + self.t
-            for c in range(2):
-                A[rows, col + 2 * tr + c] = 1
-            face_rows = prior_rows[-1] + 1 + np.arange(self.n_face)
-            A[face_rows, col + np.arange(self.n_face)] = 1
-        if self.n_lens:
-            A[rows, self._lens_col] = 1
-            A[m - 1, self._lens_col] = 1
-        return A
-
 
 def refine(
     obs: Observations,
@@ -368,11 +357,13 @@ def refine(
     loss: str = "soft_l1",
     facing: bool = False,
     k1: float = 0.0,
+    influence: bool = False,
 ) -> Fit:
     """Robust bundle adjustment of the camera, ground points and statures (see the module);
     ``motion`` (heading, speed) of each observation adds the walking offsets of the parts,
     ``facing`` a standing head offset of each person (for the observations without motion);
-    ``k1`` starts the lens."""
+    ``k1`` starts the lens; ``influence`` adds each person's linearised influence on the camera
+    (:func:`mtvideo.calibration.linearized.person_influence`)."""
     heading, speed = motion if motion is not None else (None, None)
     prob = _Problem(obs, image_size, stature_m, stature_sd, heading, speed, facing)
     start = np.r_[x0, prob.x_extra(k1)]
@@ -382,7 +373,7 @@ def refine(
         prob.residuals,
         start,
         bounds=(lo, hi),
-        jac_sparsity=prob.sparsity(),
+        jac=lambda x: jacobian(prob, x, FACE_SD, K1_PRIOR_SD),
         loss=loss,
         f_scale=_FSCALE,
         x_scale="jac",
@@ -410,7 +401,22 @@ def refine(
         inlier=inlier,
         rms_px=rms,
         k1=prob.k1(sol.x),
+        influence=_influence(prob, sol, loss) if influence else None,
     )
+
+
+def _influence(prob: _Problem, sol, loss: str) -> np.ndarray:
+    """(T, 5) each person's influence on [log f, pitch, roll, log h, k1] (k1's column is 0
+    without the lens)."""
+    cluster = np.r_[
+        np.repeat(prob.track, 2),
+        np.arange(prob.t),
+        np.repeat(np.arange(prob.t), 2)[: prob.n_face],
+        np.full(prob.n_lens, -1),
+    ]
+    columns = np.r_[0:4, [prob._lens_col] * prob.n_lens].astype(int)
+    inf = person_influence(sol.jac, sol.fun, cluster, prob.t, columns, loss, _FSCALE)
+    return inf if prob.n_lens else np.c_[inf, np.zeros(prob.t)]
 
 
 def _tukey_location(dev: np.ndarray, scale: float) -> float:
@@ -445,6 +451,7 @@ def rescale_to_prior(fit: Fit, stature_m: float, stature_sd: float, c: float = 4
         inlier=fit.inlier,
         rms_px=fit.rms_px,
         k1=fit.k1,
+        influence=fit.influence,
     )
 
 
@@ -473,7 +480,7 @@ def fit_people(
             np.full(obs.n_tracks, math.log(stature_m)),
         ]
     )
-    first = refine(obs, image_size, x0, stature_m, stature_sd)
+    first = refine(obs, image_size, x0, stature_m, stature_sd, max_nfev=_FIRST_NFEV)
     motion = walking_motion(obs, first.ground)
     fit = refine(
         obs,
@@ -482,13 +489,10 @@ def fit_people(
         stature_m,
         stature_sd,
         motion,
+        max_nfev=_FINAL_NFEV,
         loss=FINAL_LOSS,
         facing=USE_FACING,
         k1=first.k1,
+        influence=True,
     )
     return rescale_to_prior(fit, stature_m, stature_sd), obs, motion
-
-
-def pixel_stature(obs: Observations) -> np.ndarray:
-    """Head-to-ankle size in statures' pixels (for drawing)."""
-    return obs.size_px / SPAN_RATIO

@@ -1,10 +1,11 @@
 """``self_calibrate``: a camera from the people of a sample of frames, with a bootstrap.
 
 The uncertainty is a bootstrap over people: tracks (see
-:func:`mtvideo.calibration.observations.link_tracks`) are drawn with replacement and the
-refinement is rerun from the full fit. A camera is reported only when enough people were seen and
-the focal length is determined; otherwise ``ok`` is False with a one-line reason (the caller falls
-back to its default camera).
+:func:`mtvideo.calibration.observations.link_tracks`) are drawn with replacement, and each
+replicate's camera is the fit's linearised response to those weights
+(:mod:`mtvideo.calibration.linearized`), not a refit, so it costs nothing per replicate. A
+camera is reported only when enough people were seen and the focal length is determined;
+otherwise ``ok`` is False with a one-line reason (the caller falls back to its default camera).
 """
 
 from __future__ import annotations
@@ -16,8 +17,9 @@ from collections.abc import Iterable
 import numpy as np
 
 from mtvideo.calibration import people
-from mtvideo.calibration.observations import Observations, collapse_static, extract
-from mtvideo.calibration.people import Fit, fit_people, refine, rescale_to_prior
+from mtvideo.calibration.linearized import replicates
+from mtvideo.calibration.observations import Observations, collapse_static, extract, thin
+from mtvideo.calibration.people import Fit, fit_people
 from mtvideo.calibration.result import (
     QUANTITIES,
     STATURE_MEAN_M,
@@ -42,6 +44,9 @@ MIN_INLIER_FRACTION = 0.5
 #: the left or right edge) for the focal length to count as observable: below it the camera is
 #: nearly level and the vertical vanishing point too far away.
 MIN_CONVERGENCE_DEG = 3.0
+#: Most observations the fit uses (a long clip is thinned evenly, every person kept): the cost
+#: of the fit is bounded, whatever the clip's length.
+MAX_FIT_OBSERVATIONS = 500
 #: Fields of view (degrees) outside which the estimate is taken as unknown (search edges).
 HFOV_LIMITS = (12.0, 140.0)
 
@@ -53,7 +58,7 @@ def self_calibrate(
     fps: float | None = None,
     *,
     stature_sd_m: float = STATURE_SD_M,
-    bootstrap: int = 20,
+    bootstrap: int = 400,
     seed: int = 0,
     min_people: int = MIN_PEOPLE,
 ) -> SelfCalibration:
@@ -64,7 +69,7 @@ def self_calibrate(
         image_size: ``(width, height)`` of the frames.
         stature_m: mean stature of the people (the prior; ``stature_sd_m`` its per-person spread).
         fps: unused by the fit (times come with the frames); accepted for the pipeline's call.
-        bootstrap: replicates of the bootstrap over people (0: no uncertainty).
+        bootstrap: replicates of the linearised bootstrap over people (0: no uncertainty).
         seed: random seed of RANSAC and the bootstrap (same input, same result).
         min_people: fewest distinct people to accept.
     """
@@ -79,6 +84,7 @@ def self_calibrate(
         "n_frames": len(frames),
     }
     obs, n_static = collapse_static(extract(frames))
+    obs = thin(obs, MAX_FIT_OBSERVATIONS)
     if obs.n_tracks < min_people or len(obs) < MIN_OBSERVATIONS:
         reason = (
             f"too few usable people: {obs.n_tracks} people in {len(obs)} upright "
@@ -94,10 +100,7 @@ def self_calibrate(
         )
         return _too_few(reason, used, n_static, base)
     est = quantities(fit.focal_px, fit.height_m, fit.pitch_rad, fit.roll_rad, width, fit.k1)
-    reps = [
-        quantities(r.focal_px, r.height_m, r.pitch_rad, r.roll_rad, width, r.k1)
-        for r in _bootstrap(used, size, fit, motion, stature_m, stature_sd_m, bootstrap, rng)
-    ]
+    reps = _replicates(fit, width, bootstrap, rng)
     spread, interval = _summaries(est, reps)
     # the crowd's mean stature is uncertain too: a systematic share of the height
     if spread["height_m"] is not None:
@@ -168,51 +171,18 @@ def _too_few(reason: str, obs: Observations, n_static: int, base: dict) -> SelfC
     )
 
 
-def _bootstrap(
-    obs: Observations,
-    size: tuple[int, int],
-    fit: Fit,
-    motion: tuple[np.ndarray, np.ndarray],
-    stature_m: float,
-    stature_sd_m: float,
-    n: int,
-    rng: np.random.Generator,
-) -> list[Fit]:
-    """Refits on people drawn with replacement, each started from the full fit."""
-    members = [np.flatnonzero(obs.track == t) for t in range(obs.n_tracks)]
-    out = []
-    if obs.n_tracks == 0:  # nobody left to resample: no spread
-        return out
-    for _ in range(n):
-        pick = rng.integers(0, obs.n_tracks, obs.n_tracks)
-        idx = np.concatenate([members[t] for t in pick])
-        track = np.concatenate([np.full(len(members[t]), k) for k, t in enumerate(pick)])
-        sample = Observations(
-            uv=obs.uv[idx],
-            sigma=obs.sigma[idx],
-            ratio=obs.ratio[idx],
-            mask=obs.mask[idx],
-            frame=obs.frame[idx],
-            time_s=obs.time_s[idx],
-            track=track,
-            size_px=obs.size_px[idx],
-        )
-        g = fit.x0[:4]
-        x0 = np.concatenate([g, fit.ground[idx, 0], fit.ground[idx, 1], np.log(fit.stature[pick])])
-        sub_motion = (motion[0][idx], motion[1][idx])
-        rep = refine(
-            sample,
-            size,
-            x0,
-            stature_m,
-            stature_sd_m,
-            sub_motion,
-            max_nfev=60,
-            facing=people.USE_FACING,
-            k1=fit.k1,
-        )
-        out.append(rescale_to_prior(rep, stature_m, stature_sd_m))
-    return out
+def _replicates(fit: Fit, width: int, n: int, rng: np.random.Generator) -> list[dict]:
+    """The quantities of ``n`` linearised bootstrap replicates over the people (see
+    :mod:`mtvideo.calibration.linearized`): cheap, so their number does not cost time."""
+    if fit.influence is None or n <= 0:
+        return []
+    base = np.array([math.log(fit.focal_px), fit.pitch_rad, fit.roll_rad, math.log(fit.height_m)])
+    shifts = replicates(fit.influence, n, rng)
+    k1 = np.minimum(fit.k1 + shifts[:, 4], people.K1_MAX)
+    return [
+        quantities(math.exp(g[0]), math.exp(g[3]), g[1], g[2], width, float(k))
+        for g, k in zip(base + shifts[:, :4], k1, strict=True)
+    ]
 
 
 def _summaries(est: dict, reps: list[dict]) -> tuple[dict, dict]:

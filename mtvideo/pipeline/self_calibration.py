@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import logging
 import math
+import time
 from typing import Any
 
 from mtvideo.camera import Camera, estimate_spread
@@ -75,10 +76,13 @@ def calibrated_camera(
 
     size = reader.size
     sampled = sample_people(reader, source, take, total)
+    cpu0 = time.process_time()
     result = self_calibrate(
         sampled.values(), size, stature_m=settings.camera.stature_m, fps=reader.fps
     )
-    info = {"self_calibration": result.describe()}
+    # the fit's own CPU time (the sampled frames' poses are the main pass's, done early)
+    cpu_s = round(time.process_time() - cpu0, 3)
+    info = {"self_calibration": {**result.describe(), "cpu_s": cpu_s}}
     cached = CachedPoses(source, {k: people for k, (_, people) in sampled.items()})
     if result.ok:
         camera = result.camera(size)
