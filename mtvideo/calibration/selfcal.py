@@ -15,6 +15,7 @@ import math
 from collections.abc import Iterable
 
 import numpy as np
+from scipy.stats import t as student_t
 
 from mtvideo.calibration import people
 from mtvideo.calibration.linearized import replicates
@@ -47,6 +48,21 @@ MIN_CONVERGENCE_DEG = 3.0
 #: Most observations the fit uses (a long clip is thinned evenly, every person kept): the cost
 #: of the fit is bounded, whatever the clip's length.
 MAX_FIT_OBSERVATIONS = 500
+#: Widening of each quantity's linearised spread so that its 68 % interval holds the truth 68 %
+#: of the time on the simulator (24 cameras of ``benchmarks/calibration.py``, seed 0: the 68th
+#: percentile of |error| / spread after the few-people correction): the bootstrap sees the
+#: people's scatter, not the model's own errors (lean, gait, lens), which weigh most on the roll.
+INTERVAL_WIDENING = {"height_m": 1.25, "pitch_deg": 1.4, "roll_deg": 1.75}
+#: The error the model leaves even on the largest crowds, as (absolute, relative) standard
+#: deviations: about the median errors of the 40-person crowds of the same simulator run. Five
+#: people can agree by chance, and their spread alone then claims a tenth of a degree.
+MODEL_ERROR_FLOOR = {
+    "hfov_deg": (0.0, 0.015),
+    "focal_px": (0.0, 0.015),
+    "height_m": (0.0, 0.02),
+    "pitch_deg": (0.4, 0.0),
+    "roll_deg": (0.3, 0.0),
+}
 #: Fields of view (degrees) outside which the estimate is taken as unknown (search edges).
 HFOV_LIMITS = (12.0, 140.0)
 
@@ -101,11 +117,8 @@ def self_calibrate(
         return _too_few(reason, used, n_static, base)
     est = quantities(fit.focal_px, fit.height_m, fit.pitch_rad, fit.roll_rad, width, fit.k1)
     reps = _replicates(fit, width, bootstrap, rng)
-    spread, interval = _summaries(est, reps)
-    # the crowd's mean stature is uncertain too: a systematic share of the height
-    if spread["height_m"] is not None:
-        sys_h = est["height_m"] * STATURE_MEAN_SD_M / stature_m
-        spread["height_m"] = math.hypot(spread["height_m"], sys_h)
+    sys_h = est["height_m"] * STATURE_MEAN_SD_M / stature_m
+    spread, interval = _summaries(est, reps, used.n_tracks, sys_h)
     inliers = float(fit.inlier.mean())
     common = {
         **base,
@@ -185,15 +198,29 @@ def _replicates(fit: Fit, width: int, n: int, rng: np.random.Generator) -> list[
     ]
 
 
-def _summaries(est: dict, reps: list[dict]) -> tuple[dict, dict]:
+def _summaries(
+    est: dict, reps: list[dict], n_people: int, height_sys_m: float
+) -> tuple[dict, dict]:
+    """Standard deviations and 68 % intervals (``est`` ± one of them): the replicates' spread,
+    for the height with the crowd's systematic stature error (``height_sys_m``) added, and the
+    model's floor (:data:`MODEL_ERROR_FLOOR`), widened
+    for few people (Student's t with ``n_people - 1`` degrees of freedom, and the cluster
+    correction ``n/(n-1)``) and by :data:`INTERVAL_WIDENING` for what the linearised bootstrap
+    does not see."""
     spread: dict[str, float | None] = {}
     interval: dict[str, list[float] | None] = {}
+    n = max(n_people, 2)
+    few = float(student_t.ppf(0.84, n - 1)) * math.sqrt(n / (n - 1))
     for k in QUANTITIES:
         if len(reps) < 5:
             spread[k], interval[k] = None, None
             continue
-        vals = np.array([r[k] for r in reps])
-        spread[k] = float(np.std(vals, ddof=1))
-        lo, hi = np.percentile(vals, [16, 84])
-        interval[k] = [round(float(lo), 4), round(float(hi), 4)]
+        sd = float(np.std([r[k] for r in reps], ddof=1))
+        if k == "height_m":
+            sd = math.hypot(sd, height_sys_m)
+        floor_abs, floor_rel = MODEL_ERROR_FLOOR.get(k, (0.0, 0.0))
+        sd = math.hypot(sd, floor_abs, floor_rel * abs(est[k]))
+        sd *= few * INTERVAL_WIDENING.get(k, 1.0)
+        spread[k] = sd
+        interval[k] = [round(est[k] - sd, 4), round(est[k] + sd, 4)]
     return spread, interval
