@@ -87,19 +87,16 @@ def _ground_extent(camera: Camera, w: int, h: int, max_range: float = 40.0) -> n
     return np.r_[lo[0], hi[0], lo[1], hi[1]]
 
 
-def draw_check_image(
-    image_rgb: np.ndarray,
-    camera: Camera,
-    people: list[Person] | None = None,
-    points: np.ndarray | None = None,
-    title: str = "",
-    max_people: int = 6,
-) -> np.ndarray:
-    """The check image (RGB, same size as the frame); ``points`` (N, 4) ``u, v, x, y`` are drawn
-    measured (cyan) and reprojected (magenta)."""
+def _text(img, text: str, org: tuple[int, int], color, scale: float = 0.45) -> None:
     import cv2
 
-    img = np.ascontiguousarray(image_rgb, dtype=np.uint8).copy()
+    cv2.putText(img, text, org, cv2.FONT_HERSHEY_SIMPLEX, scale, color, 1, cv2.LINE_AA)
+
+
+def _draw_grid(img: np.ndarray, camera: Camera) -> np.ndarray:
+    """The 1 m ground grid (5 m lines bold), blended over the frame."""
+    import cv2
+
     h, w = img.shape[:2]
     overlay = img.copy()
     x0, x1, y0, y1 = _ground_extent(camera, w, h)
@@ -112,96 +109,102 @@ def draw_check_image(
         xs = np.linspace(x0, x1, n)
         thick = 2 if y % 5 == 0 else 1
         _polyline(overlay, camera, np.c_[xs, np.full(n, y), np.zeros(n)], _GRID, thick)
-    img = cv2.addWeighted(overlay, 0.55, img, 0.45, 0)
-    # horizon: the vanishing line of the ground, K^-T · (world up in camera coordinates)
+    return cv2.addWeighted(overlay, 0.55, img, 0.45, 0)
+
+
+def _draw_horizon(img: np.ndarray, camera: Camera) -> None:
+    """The ground's vanishing line, ``K^-T · (world up in camera coordinates)``."""
+    import cv2
+
+    h, w = img.shape[:2]
     up_cam = camera.R_world_from_cam.T @ np.array([0.0, 0.0, 1.0])
     line = np.linalg.inv(camera.K).T @ up_cam
-    label = "horizon"
-    if abs(line[1]) > 1e-9:
-        v_left = -(line[2]) / line[1]
-        v_right = -(line[0] * (w - 1) + line[2]) / line[1]
-        if min(v_left, v_right) < h and max(v_left, v_right) > 0:
-            p0, p1 = (0, round(v_left)), (w - 1, round(v_right))
-            cv2.line(img, p0, p1, _HORIZON, 2, cv2.LINE_AA)
-            cv2.putText(
-                img,
-                label,
-                (8, round(v_left) - 6),
-                cv2.FONT_HERSHEY_SIMPLEX,
-                0.5,
-                _HORIZON,
-                1,
-                cv2.LINE_AA,
-            )
-        else:
-            where = "above" if max(v_left, v_right) <= 0 else "below"
-            cv2.putText(
-                img,
-                f"horizon {where} the image",
-                (8, 42),
-                cv2.FONT_HERSHEY_SIMPLEX,
-                0.5,
-                _HORIZON,
-                1,
-                cv2.LINE_AA,
-            )
+    if abs(line[1]) <= 1e-9:
+        return
+    v_left = -(line[2]) / line[1]
+    v_right = -(line[0] * (w - 1) + line[2]) / line[1]
+    if min(v_left, v_right) < h and max(v_left, v_right) > 0:
+        cv2.line(img, (0, round(v_left)), (w - 1, round(v_right)), _HORIZON, 2, cv2.LINE_AA)
+        _text(img, "horizon", (8, round(v_left) - 6), _HORIZON, 0.5)
+    else:
+        where = "above" if max(v_left, v_right) <= 0 else "below"
+        _text(img, f"horizon {where} the image", (8, 42), _HORIZON, 0.5)
+
+
+def _draw_people(img: np.ndarray, camera: Camera, people: list[Person], max_people: int) -> None:
+    """A 1.70 m bar on each of the clearest people's feet, labelled with their stature."""
+    import cv2
+
     drawn = 0
-    for person in sorted(people or [], key=lambda p: -float(p.keypoints[:, 2].sum())):
+    for person in sorted(people, key=lambda p: -float(p.keypoints[:, 2].sum())):
         if drawn >= max_people:
             break
         est = person_stature(camera, person)
         if est is None:
             continue
         ground, stature = est
-        base = np.r_[ground, 0.0]
-        top = np.r_[ground, 1.70]
-        uv, front = camera.project(np.vstack([base, top]))
+        uv, front = camera.project(np.vstack([np.r_[ground, 0.0], np.r_[ground, 1.70]]))
         if not front.all():
             continue
         a, b = np.round(uv).astype(int)
         cv2.line(img, tuple(a), tuple(b), _BAR, 2, cv2.LINE_AA)
         cv2.circle(img, tuple(a), 3, _BAR, -1, cv2.LINE_AA)
-        cv2.putText(
-            img,
-            f"{stature:.2f} m",
-            (int(b[0]) + 4, int(b[1])),
-            cv2.FONT_HERSHEY_SIMPLEX,
-            0.45,
-            _BAR,
-            1,
-            cv2.LINE_AA,
-        )
+        _text(img, f"{stature:.2f} m", (int(b[0]) + 4, int(b[1])), _BAR)
         drawn += 1
+
+
+def _draw_points(img: np.ndarray, camera: Camera, points: np.ndarray) -> None:
+    """Measured ground points (cyan circles) and their reprojections (magenta crosses)."""
+    import cv2
+
+    pts = np.asarray(points, dtype=np.float64)
+    proj, _ = camera.project(np.c_[pts[:, 2:4], np.zeros(len(pts))])
+    for (u, v), (pu, pv) in zip(pts[:, :2], proj, strict=True):
+        cv2.circle(img, (round(u), round(v)), 6, _POINT, 2, cv2.LINE_AA)
+        cv2.drawMarker(img, (round(pu), round(pv)), _REPROJ, cv2.MARKER_CROSS, 10, 2)
+
+
+def _draw_ground_distance(img: np.ndarray, ground_distance) -> None:
+    """The two ``--ground-distance`` points joined, labelled with their distance."""
+    import cv2
+
+    (u1, v1), (u2, v2) = np.round(ground_distance.pixels).astype(int)
+    cv2.line(img, (u1, v1), (u2, v2), _POINT, 2, cv2.LINE_AA)
+    for u, v in ((u1, v1), (u2, v2)):
+        cv2.circle(img, (u, v), 6, _POINT, 2, cv2.LINE_AA)
+    mid = ((u1 + u2) // 2 + 6, (v1 + v2) // 2 - 6)
+    _text(img, f"{ground_distance.metres:g} m", mid, _POINT, 0.5)
+
+
+def draw_check_image(
+    image_rgb: np.ndarray,
+    camera: Camera,
+    people: list[Person] | None = None,
+    points: np.ndarray | None = None,
+    title: str = "",
+    max_people: int = 6,
+    ground_distance=None,
+) -> np.ndarray:
+    """The check image (RGB, same size as the frame); ``points`` (N, 4) ``u, v, x, y`` are drawn
+    measured (cyan) and reprojected (magenta), ``ground_distance``
+    (:class:`~mtvideo.calibration.ground_distance.GroundDistance`) as its two joined points."""
+    import cv2
+
+    img = np.ascontiguousarray(image_rgb, dtype=np.uint8).copy()
+    h, w = img.shape[:2]
+    img = _draw_grid(img, camera)
+    _draw_horizon(img, camera)
+    _draw_people(img, camera, people or [], max_people)
     if points is not None:
-        pts = np.asarray(points, dtype=np.float64)
-        proj, _ = camera.project(np.c_[pts[:, 2:4], np.zeros(len(pts))])
-        for (u, v), (pu, pv) in zip(pts[:, :2], proj, strict=True):
-            cv2.circle(img, (round(u), round(v)), 6, _POINT, 2, cv2.LINE_AA)
-            cv2.drawMarker(img, (round(pu), round(pv)), _REPROJ, cv2.MARKER_CROSS, 10, 2)
+        _draw_points(img, camera, points)
+    if ground_distance is not None:
+        _draw_ground_distance(img, ground_distance)
     caption = title or camera.source
     cv2.rectangle(img, (0, 0), (w, 22), (0, 0, 0), -1)
-    cv2.putText(
-        img,
-        caption[: max(10, w // 7)],
-        (6, 16),
-        cv2.FONT_HERSHEY_SIMPLEX,
-        0.45,
-        (255, 255, 255),
-        1,
-        cv2.LINE_AA,
-    )
+    _text(img, caption[: max(10, w // 7)], (6, 16), (255, 255, 255))
     legend = "grid 1 m (5 m bold) | green: 1.70 m bar on the feet, label = estimated stature"
     cv2.rectangle(img, (0, h - 20), (w, h), (0, 0, 0), -1)
-    cv2.putText(
-        img,
-        legend[: max(10, w // 7)],
-        (6, h - 6),
-        cv2.FONT_HERSHEY_SIMPLEX,
-        0.4,
-        (255, 255, 255),
-        1,
-        cv2.LINE_AA,
-    )
+    _text(img, legend[: max(10, w // 7)], (6, h - 6), (255, 255, 255), 0.4)
     return img
 
 

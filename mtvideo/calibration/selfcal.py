@@ -18,6 +18,7 @@ import numpy as np
 from scipy.stats import t as student_t
 
 from mtvideo.calibration import people
+from mtvideo.calibration.ground_distance import GroundDistance, anchor
 from mtvideo.calibration.linearized import replicates
 from mtvideo.calibration.observations import Observations, collapse_static, extract, thin
 from mtvideo.calibration.people import Fit, fit_people
@@ -77,6 +78,7 @@ def self_calibrate(
     bootstrap: int = 400,
     seed: int = 0,
     min_people: int = MIN_PEOPLE,
+    ground_distance: GroundDistance | None = None,
 ) -> SelfCalibration:
     """Estimate focal length, height, pitch and roll from upright people.
 
@@ -88,6 +90,8 @@ def self_calibrate(
         bootstrap: replicates of the linearised bootstrap over people (0: no uncertainty).
         seed: random seed of RANSAC and the bootstrap (same input, same result).
         min_people: fewest distinct people to accept.
+        ground_distance: two ground points and their distance: the scale of the camera
+            instead of the stature prior (:mod:`mtvideo.calibration.ground_distance`).
     """
     del fps  # the frames carry their times
     width = int(image_size[0])
@@ -119,6 +123,12 @@ def self_calibrate(
     reps = _replicates(fit, width, bootstrap, rng)
     sys_h = est["height_m"] * STATURE_MEAN_SD_M / stature_m
     spread, interval = _summaries(est, reps, used.n_tracks, sys_h)
+    extra: dict = {"fit": fit}
+    if ground_distance is not None and _unknown_focal(est, spread) is None:
+        # the scale from the ground, not from the statures
+        est, reps, info = anchor(est, reps, size, ground_distance)
+        spread, interval = _summaries(est, reps, used.n_tracks, 0.0)
+        extra.update(info)
     inliers = float(fit.inlier.mean())
     common = {
         **base,
@@ -130,7 +140,7 @@ def self_calibrate(
         "rms_px": fit.rms_px,
         "inlier_fraction": inliers,
         "bootstrap": len(reps),
-        "extra": {"fit": fit},
+        "extra": extra,
     }
     reason = _unknown_focal(est, spread)
     if reason is not None:

@@ -35,6 +35,13 @@ def calibrate(
     stature_m: Annotated[
         float, typer.Option(help="Mean stature of the people (prior; ± 0.09 m per person).")
     ] = 1.70,
+    ground_distance: Annotated[
+        str | None,
+        typer.Option(
+            help="U1,V1,U2,V2,METRES: two image points on the ground and their distance; "
+            "fixes the scale of the self-calibration (its angles stay)."
+        ),
+    ] = None,
     points: Annotated[
         Path | None,
         typer.Option(help="CSV of ≥ 4 measured ground points u,v,x_m,y_m (solvePnP instead)."),
@@ -75,6 +82,7 @@ def calibrate(
         raise InputError("--camera is only used with --points (its K and dist)")
     if start is not None and end is not None and end <= start:
         raise InputError(f"--end ({end}) must be after --start ({start})")
+    gd = _ground_distance(ground_distance, points, video, fps)
     output = Path(f"{video.stem}.camera.json") if output is None else output
     check_output(output, overwrite)
     png = output.with_name(f"{video.stem}.calibration.png")
@@ -89,7 +97,7 @@ def calibrate(
     sample, image, size = _people_sample(
         video, poses, pose, checkpoint, device, fps, start, end, frames
     )
-    result = self_calibrate(sample, size, stature_m=stature_m)
+    result = self_calibrate(sample, size, stature_m=stature_m, ground_distance=gd)
     console.print(_people_table(result))
     if not result.ok:
         err_console.print(
@@ -99,7 +107,8 @@ def calibrate(
         raise typer.Exit(1)
     _write_json(atomic_open, output, result.to_json())
     best = max(sample, key=lambda s: len(s[1]))[1] if sample else []
-    write_png(png, draw_check_image(image, result.camera(size), people=best))
+    check = draw_check_image(image, result.camera(size), people=best, ground_distance=gd)
+    write_png(png, check)
     console.print(f"camera → {output}, check image → {png}")
 
 
@@ -140,6 +149,22 @@ def _calibrate_from_points(
     write_png(png, draw_check_image(image, result.camera, points=pts))
     console.print(_points_table(result))
     console.print(f"camera → {output}, check image → {png}")
+
+
+def _ground_distance(value: str | None, points: Path | None, video: Path, fps):
+    """The parsed ``--ground-distance``, checked against the image before any frame is
+    analysed."""
+    if value is None:
+        return None
+    from mtvideo.calibration.ground_distance import check_inside, parse_ground_distance
+    from mtvideo.video import open_video
+
+    if points is not None:
+        raise InputError("--ground-distance scales the self-calibration: not with --points")
+    gd = parse_ground_distance(value)
+    with open_video(video, fps=fps) as reader:
+        check_inside(gd, reader.size)
+    return gd
 
 
 def _write_json(atomic_open, path: Path, data: dict) -> None:

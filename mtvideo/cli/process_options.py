@@ -124,6 +124,11 @@ PROCESS_OPTIONS: dict[str, dict[str, Any]] = {
         "field": "camera.stature_m",
         "help": "Mean stature of the people, for self-calibration (m).",
     },
+    "ground_distance": {
+        "field": "camera.ground_distance",
+        "help": "U1,V1,U2,V2,METRES: two image points on the ground and their distance; "
+        "fixes the scale of the self-calibration (its angles stay).",
+    },
     "analysis_fps": {
         "help": "Analyse frames at about this rate (0: every frame); the MP4 keeps every frame.",
     },

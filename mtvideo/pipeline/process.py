@@ -169,6 +169,11 @@ def choose_camera(
     the pose source for the main pass."""
     size = reader.size
     cam = settings.camera
+    if cam.ground_distance is not None and (cam.file is not None or not cam.self_calibration):
+        raise InputError(
+            "--ground-distance scales the self-calibration: not with --camera or "
+            "--no-self-calibration"
+        )
     if cam.file is not None:
         return Camera.from_file(cam.file, image_size=size), {}, source
     if cam.self_calibration:

@@ -75,10 +75,20 @@ def calibrated_camera(
     from mtvideo.calibration import self_calibrate
 
     size = reader.size
+    gd = None
+    if settings.camera.ground_distance is not None:
+        from mtvideo.calibration.ground_distance import check_inside, parse_ground_distance
+
+        gd = parse_ground_distance(settings.camera.ground_distance)
+        check_inside(gd, size)
     sampled = sample_people(reader, source, take, total)
     cpu0 = time.process_time()
     result = self_calibrate(
-        sampled.values(), size, stature_m=settings.camera.stature_m, fps=reader.fps
+        sampled.values(),
+        size,
+        stature_m=settings.camera.stature_m,
+        fps=reader.fps,
+        ground_distance=gd,
     )
     # the fit's own CPU time (the sampled frames' poses are the main pass's, done early)
     cpu_s = round(time.process_time() - cpu0, 3)
@@ -98,10 +108,12 @@ def calibrated_camera(
         )
         return camera, info, cached
     log.warning(  # named: in a batch the workers' warnings interleave
-        "%s: self-calibration: %s; using the default camera (level, %g° field of view, %g m high)",
+        "%s: self-calibration: %s; using the default camera (level, %g° field of view, %g m "
+        "high)%s",
         reader.path.name,
         result.reason,
         settings.camera.hfov_deg,
         settings.camera.height_m,
+        "" if gd is None else "; --ground-distance not used",
     )
     return Camera.default(size, settings.camera.hfov_deg, settings.camera.height_m), info, cached

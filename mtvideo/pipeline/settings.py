@@ -118,6 +118,9 @@ class CameraSettings:
             (:mod:`mtvideo.calibration`); off, or when that fails: the level default camera.
         stature_m: the mean stature the self-calibration assumes.
         hfov_deg, height_m: the level default camera's field of view and height.
+        ground_distance: ``U1,V1,U2,V2,METRES``, two image points on the ground and their
+            distance: the scale of the self-calibration instead of the stature
+            (:mod:`mtvideo.calibration.ground_distance`).
     """
 
     file: Path | None = None
@@ -125,8 +128,13 @@ class CameraSettings:
     stature_m: float = 1.70
     hfov_deg: float = DEFAULT_HFOV_DEG
     height_m: float = DEFAULT_HEIGHT_M
+    ground_distance: str | None = None
 
     def __post_init__(self) -> None:
+        if self.ground_distance is not None:
+            from mtvideo.calibration.ground_distance import parse_ground_distance
+
+            parse_ground_distance(self.ground_distance)
         if not 1.0 <= self.stature_m <= 2.5:
             raise InputError(f"--stature-m must be between 1.0 and 2.5 m, got {self.stature_m}")
         if self.file is None:  # refused here once, not by every video of a batch
