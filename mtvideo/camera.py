@@ -72,19 +72,39 @@ def check_assumed_camera(hfov_deg: float, height_m: float) -> None:
         raise InputError(f"--height must be > 0 (metres above the ground), got {height_m}")
 
 
-def _rotation_level(pitch_deg: float = 0.0, roll_deg: float = 0.0) -> np.ndarray:
-    """R_world_from_cam for a camera looking along world +Y, pitched down and rolled.
+def rotation_world_from_cam(
+    pitch_rad: np.ndarray | float,
+    roll_rad: np.ndarray | float = 0.0,
+    yaw_rad: np.ndarray | float = math.pi / 2,
+) -> np.ndarray:
+    """R_world_from_cam (..., 3, 3), vectorised: the project's one camera rotation.
 
-    A level camera maps cam x → world X, cam z → world Y, cam y (down) → world −Z. Pitch (down
-    positive) turns about the camera x axis, roll about the optical axis.
+    A level camera looking along world +Y maps cam x → world X, cam z → world Y, cam y (down) →
+    world −Z. ``pitch_rad`` (down positive) turns about the camera x axis, ``roll_rad`` about the
+    optical axis (positive tips the camera's right side down), and ``yaw_rad`` is the heading of
+    the optical axis from world +X towards +Y (π/2: the simple pose's +Y).
     """
-    base = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
-    p = math.radians(pitch_deg)
-    r = math.radians(roll_deg)
-    # pitch down: the optical axis tilts towards the ground (camera y/z mix about cam x)
-    pitch = np.array([[1, 0, 0], [0, math.cos(p), math.sin(p)], [0, -math.sin(p), math.cos(p)]])
-    roll = np.array([[math.cos(r), -math.sin(r), 0], [math.sin(r), math.cos(r), 0], [0, 0, 1]])
-    return base @ pitch @ roll
+    p, r, y = np.broadcast_arrays(
+        *(np.asarray(a, dtype=np.float64) for a in (pitch_rad, roll_rad, yaw_rad))
+    )
+    cp, sp, cr, sr = np.cos(p), np.sin(p), np.cos(r), np.sin(r)
+    # base @ pitch @ roll multiplied out, then turned about Z by yaw − π/2
+    level = np.empty((*p.shape, 3, 3))
+    level[..., 0, 0], level[..., 0, 1], level[..., 0, 2] = cr, -sr, 0.0
+    level[..., 1, 0], level[..., 1, 1], level[..., 1, 2] = -sp * sr, -sp * cr, cp
+    level[..., 2, 0], level[..., 2, 1], level[..., 2, 2] = -cp * sr, -cp * cr, -sp
+    if np.all(y == math.pi / 2):  # the simple pose: no turn (and no rounding from one)
+        return level
+    cz, sz = np.sin(y), -np.cos(y)  # cos and sin of yaw − π/2
+    out = level.copy()
+    out[..., 0, :] = cz[..., None] * level[..., 0, :] - sz[..., None] * level[..., 1, :]
+    out[..., 1, :] = sz[..., None] * level[..., 0, :] + cz[..., None] * level[..., 1, :]
+    return out
+
+
+def _rotation_level(pitch_deg: float = 0.0, roll_deg: float = 0.0) -> np.ndarray:
+    """The simple pose's rotation from degrees (:func:`rotation_world_from_cam`)."""
+    return rotation_world_from_cam(math.radians(pitch_deg), math.radians(roll_deg))
 
 
 @dataclass(frozen=True, eq=False)
@@ -317,16 +337,17 @@ def pixel_rays(
 
 
 def meet_plane(
-    center_world: np.ndarray, rays: np.ndarray, z: float = 0.0
+    center_world: np.ndarray, rays: np.ndarray, z: float | np.ndarray = 0.0
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Where rays (..., 3) from ``center_world`` ((3,) or (..., 3)) meet the plane Z = ``z``.
+    """Where rays (..., 3) from ``center_world`` ((3,) or (..., 3)) meet the plane Z = ``z``
+    (one height, or one per ray): the project's one ray–ground intersection.
 
     Returns XY (..., 2), NaN where there is no hit, and the mask of hits: rays that descend by at
     least :data:`MIN_RAY_DESCENT` from a centre above the plane.
     """
     center = np.asarray(center_world, dtype=np.float64)
     rays = np.asarray(rays, dtype=np.float64)
-    height = center[..., 2] - z
+    height = center[..., 2] - np.asarray(z, dtype=np.float64)
     ok = (rays[..., 2] < -MIN_RAY_DESCENT) & (height > 0)
     t = np.where(ok, height / np.where(ok, -rays[..., 2], 1.0), np.nan)
     return center[..., :2] + t[..., None] * rays[..., :2], ok

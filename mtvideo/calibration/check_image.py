@@ -34,11 +34,9 @@ def person_stature(camera: Camera, person: Person) -> tuple[np.ndarray, float] |
     stature = 1.70
     for _ in range(3):  # the ankle height depends on the stature
         ray = camera.pixel_ray_world(uv[ANKLES])
-        z = ratio[ANKLES] * stature
-        if ray[2] >= -1e-6:
+        ground, hit = camera.meet_plane(ray, ratio[ANKLES] * stature)
+        if not hit:
             return None
-        t = (z - C[2]) / ray[2]
-        ground = C[:2] + t * ray[:2]
         head = camera.pixel_ray_world(uv[HEAD])
         d = float(np.linalg.norm(ground - C[:2]))
         horiz = float(np.hypot(head[0], head[1]))

@@ -13,7 +13,10 @@ import math
 
 import numpy as np
 
-from mtvideo.camera import Camera, _rotation_level
+from mtvideo.camera import Camera, _rotation_level, rotation_world_from_cam
+
+#: R_world_from_cam (..., 3, 3) of simple poses from pitch and roll in radians
+rotations = rotation_world_from_cam
 
 
 def focal_from_hfov(hfov_deg: float, width: float) -> float:
@@ -97,16 +100,3 @@ def simple_camera(
         source=source,
         pose_known=True,
     )
-
-
-def rotations(pitch_rad: np.ndarray, roll_rad: np.ndarray) -> np.ndarray:
-    """R_world_from_cam (..., 3, 3) of simple poses, vectorised (same as ``_rotation_level``):
-    ``base @ pitch @ roll`` multiplied out, so that one camera costs no array stacking."""
-    p = np.asarray(pitch_rad, dtype=np.float64)
-    r = np.asarray(roll_rad, dtype=np.float64)
-    cp, sp, cr, sr = np.cos(p), np.sin(p), np.cos(r), np.sin(r)
-    R = np.empty((*p.shape, 3, 3))
-    R[..., 0, 0], R[..., 0, 1], R[..., 0, 2] = cr, -sr, 0.0
-    R[..., 1, 0], R[..., 1, 1], R[..., 1, 2] = -sp * sr, -sp * cr, cp
-    R[..., 2, 0], R[..., 2, 1], R[..., 2, 2] = -cp * sr, -cp * cr, -sp
-    return R

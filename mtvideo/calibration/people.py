@@ -35,6 +35,7 @@ from mtvideo.calibration.geometry import rotations
 from mtvideo.calibration.linearized import person_influence
 from mtvideo.calibration.observations import ANKLES, HEAD, Observations
 from mtvideo.calibration.people_jacobian import jacobian
+from mtvideo.camera import meet_plane
 
 #: Relative sideways spread of a person's head-to-ankle line about the true vertical (walking).
 _LEAN_SPREAD = 0.05
@@ -184,9 +185,8 @@ def _initial_ground(
     uv = obs.foot
     ray = np.c_[(uv[:, 0] - w / 2) / f, (uv[:, 1] - hh / 2) / f, np.ones(len(uv))] @ R.T
     z_foot = obs.ratio[:, ANKLES] * stature_m
-    ok = ray[:, 2] < -1e-4
-    t = np.where(ok, (z_foot - h) / np.where(ok, ray[:, 2], -1.0), 0.0)
-    ground = t[:, None] * ray[:, :2]
+    ground, ok = meet_plane(np.array([0.0, 0.0, h]), ray, z_foot)
+    ground = np.where(ok[:, None], ground, 0.0)
     ok &= np.linalg.norm(ground, axis=1) < 500.0
     return ground, ok
 

@@ -48,10 +48,6 @@ class SelfCalibration:
     extra: dict[str, Any] = field(default_factory=dict)
 
     @property
-    def focal_known(self) -> bool:
-        return self.estimate.get("focal_px") is not None
-
-    @property
     def source(self) -> str:
         e = self.estimate
         return (

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from mtvideo.camera import rotation_world_from_cam
 from mtvideo.model.data import TrajectoryData
 
 # COCO-17 template of a 1.72 m person facing +y: (lateral x, forward y, up z) metres.
@@ -34,16 +35,9 @@ def _rot_z(a: np.ndarray) -> np.ndarray:
 
 
 def camera_rotation(heading: np.ndarray, pitch: np.ndarray) -> np.ndarray:
-    """R_world_from_cam for a camera looking along world heading (rad from +X), pitched down."""
-    # level camera looking along +Y: cam x -> world X, cam y -> -Z, cam z -> +Y
-    level = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
-    c, s = np.cos(pitch), np.sin(pitch)
-    o, z = np.ones_like(pitch), np.zeros_like(pitch)
-    # pitch down = rotation about the camera x axis (y down, z forward)
-    pitch_m = np.stack(
-        [np.stack([o, z, z], -1), np.stack([z, c, s], -1), np.stack([z, -s, c], -1)], -2
-    )
-    return _rot_z(heading - np.pi / 2) @ level @ pitch_m
+    """R_world_from_cam for a camera looking along world heading (rad from +X), pitched down
+    (:func:`mtvideo.camera.rotation_world_from_cam`, no roll)."""
+    return rotation_world_from_cam(pitch, 0.0, heading)
 
 
 def _toy_intrinsics(rng: np.random.Generator, n: int, W: int, H: int) -> np.ndarray:

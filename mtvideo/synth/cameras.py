@@ -15,6 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mtvideo.camera import rotation_world_from_cam as camera_rotation
+
 RESOLUTIONS: tuple[tuple[int, int], ...] = (
     (640, 480), (768, 576), (1024, 576), (1280, 720), (1242, 375),
     (1600, 900), (1920, 1080), (1280, 960), (1440, 1080),
@@ -38,16 +40,9 @@ class Cameras:
 
 def rotation_world_from_cam(yaw: np.ndarray, pitch: np.ndarray, roll: np.ndarray) -> np.ndarray:
     """R (..., 3, 3) for optical-axis heading ``yaw`` (from +X toward +Y), ``pitch`` (down
-    positive) and ``roll`` (about the optical axis; positive tips the camera's right side down)."""
-    cy, sy = np.cos(yaw), np.sin(yaw)
-    cp, sp = np.cos(pitch), np.sin(pitch)
-    fwd = np.stack([cp * cy, cp * sy, -sp], -1)
-    right0 = np.stack([sy, -cy, np.zeros_like(yaw)], -1)
-    down0 = np.cross(fwd, right0)
-    cr, sr = np.cos(roll)[..., None], np.sin(roll)[..., None]
-    right = cr * right0 + sr * down0
-    down = -sr * right0 + cr * down0
-    return np.stack([right, down, fwd], -1)
+    positive) and ``roll`` (about the optical axis; positive tips the camera's right side down):
+    :func:`mtvideo.camera.rotation_world_from_cam`."""
+    return camera_rotation(pitch, roll, yaw)
 
 
 def intrinsics(
