@@ -142,6 +142,14 @@ def self_calibrate(
         "bootstrap": len(reps),
         "extra": extra,
     }
+    return _verdict(est, spread, fit, used, min_people, common)
+
+
+def _verdict(
+    est: dict, spread: dict, fit: Fit, used: Observations, min_people: int, common: dict
+) -> SelfCalibration:
+    """The result: the camera, or why the people do not determine it."""
+    inliers = common["inlier_fraction"]
     reason = _unknown_focal(est, spread)
     if reason is not None:
         est_partial = {**est, "focal_px": None, "hfov_deg": None}

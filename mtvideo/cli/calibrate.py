@@ -70,7 +70,7 @@ def calibrate(
     video, or solve it from measured ground points with --points; writes the camera JSON that
     --camera reads and <stem>.calibration.png to check it by eye."""
     from mtvideo.calibration.check_image import draw_check_image, write_png
-    from mtvideo.cli.console import console, err_console
+    from mtvideo.cli.console import console
     from mtvideo.io_utils import atomic_open
     from mtvideo.pose.run import check_output
 
@@ -92,11 +92,24 @@ def calibrate(
         _calibrate_from_points(video, points, camera, fps, start, end, output, png)
         return
 
-    from mtvideo.calibration import self_calibrate
-
-    sample, image, size = _people_sample(
-        video, poses, pose, checkpoint, device, fps, start, end, frames
+    _calibrate_from_people(
+        video,
+        output,
+        png,
+        gd,
+        stature_m,
+        (poses, pose, checkpoint, device, fps, start, end, frames),
     )
+
+
+def _calibrate_from_people(video, output, png, gd, stature_m, sampling) -> None:
+    """The self-calibration branch of ``calibrate``: sample the people, fit, write or refuse."""
+    from mtvideo.calibration import self_calibrate
+    from mtvideo.calibration.check_image import draw_check_image, write_png
+    from mtvideo.cli.console import console, err_console
+    from mtvideo.io_utils import atomic_open
+
+    sample, image, size = _people_sample(video, *sampling)
     result = self_calibrate(sample, size, stature_m=stature_m, ground_distance=gd)
     console.print(_people_table(result))
     if not result.ok:
