@@ -69,9 +69,6 @@ def calibrate(
     """Estimate the camera (focal length, height, pitch, roll) from the people walking in the
     video, or solve it from measured ground points with --points; writes the camera JSON that
     --camera reads and <stem>.calibration.png to check it by eye."""
-    from mtvideo.calibration.check_image import draw_check_image, write_png
-    from mtvideo.cli.console import console
-    from mtvideo.io_utils import atomic_open
     from mtvideo.pose.run import check_output
 
     if not video.is_file():
