@@ -155,18 +155,26 @@ def _row_weights(track: pd.DataFrame) -> np.ndarray:
     return 1.0 / np.maximum(sigma, MIN_SIGMA_M) ** 2
 
 
+#: one segment of a smoothed track: first and last row times, node times, node values
+Segment = tuple[float, float, np.ndarray, np.ndarray]
+
+
 def _smoothed(
     t: np.ndarray, values: np.ndarray, weights: np.ndarray, step_s: float, max_gap_s: float
-) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Nodes of each segment of the rows whose ``values`` are all finite."""
+) -> list[Segment]:
+    """Per segment of the rows whose ``values`` are all finite: the times of its first and last
+    rows, then its nodes (times, values)."""
     ok = np.isfinite(values).all(axis=1)
     t, values, weights = t[ok], values[ok], weights[ok]
     if len(t) == 0:
         return []
-    return [_nodes(t[s], values[s], weights[s], step_s) for s in _segments(t, max_gap_s)]
+    return [
+        (float(t[s][0]), float(t[s][-1]), *_nodes(t[s], values[s], weights[s], step_s))
+        for s in _segments(t, max_gap_s)
+    ]
 
 
-def _motion(segments: list[tuple[np.ndarray, np.ndarray]], step_s: float) -> dict[str, float]:
+def _motion(segments: list[Segment], step_s: float) -> dict[str, float]:
     """Path, speeds, entry and exit from the smoothed position nodes of one track."""
     out = dict.fromkeys(
         (
@@ -183,7 +191,7 @@ def _motion(segments: list[tuple[np.ndarray, np.ndarray]], step_s: float) -> dic
     if not segments:
         return out
     steps_m, steps_s = [], []
-    for node_t, node_xy in segments:
+    for *_, node_t, node_xy in segments:
         steps_m.append(np.hypot(*np.diff(node_xy, axis=0).T))
         steps_s.append(np.diff(node_t))
     dist, dt = np.concatenate(steps_m), np.concatenate(steps_s)
@@ -194,8 +202,8 @@ def _motion(segments: list[tuple[np.ndarray, np.ndarray]], step_s: float) -> dic
         regular = dt >= 0.5 * step_s
         if regular.any():
             out["p95_speed_mps"] = float(np.percentile(dist[regular] / dt[regular], 95))
-    out["entry_x_m"], out["entry_y_m"] = (float(v) for v in segments[0][1][0])
-    out["exit_x_m"], out["exit_y_m"] = (float(v) for v in segments[-1][1][-1])
+    out["entry_x_m"], out["entry_y_m"] = (float(v) for v in segments[0][3][0])
+    out["exit_x_m"], out["exit_y_m"] = (float(v) for v in segments[-1][3][-1])
     return out
 
 
@@ -223,8 +231,8 @@ def _one_person(track: pd.DataFrame, step_s: float, max_gap_s: float) -> dict[st
     dist = track[["distance_m"]].to_numpy(np.float64)
     nodes = _smoothed(t, dist, weights, step_s, max_gap_s)
     if nodes:
-        node_t = np.concatenate([n[0] for n in nodes])
-        node_d = np.concatenate([n[1][:, 0] for n in nodes])
+        node_t = np.concatenate([n[2] for n in nodes])
+        node_d = np.concatenate([n[3][:, 0] for n in nodes])
         k = int(np.argmin(node_d))
         row["min_distance_m"], row["min_distance_s"] = float(node_d[k]), float(node_t[k])
         row["min_distance_frame"] = _nearest_frame(track, float(node_t[k]))
@@ -238,6 +246,25 @@ def _one_person(track: pd.DataFrame, step_s: float, max_gap_s: float) -> dict[st
         row["min_closest_pred_s"] = float(t[k] + float(track["closest_pred_s"].iloc[k]))
         row["min_closest_pred_frame"] = int(track["frame"].iloc[k])
     return row
+
+
+def smoothed_paths(
+    rows: pd.DataFrame, step_s: float = STEP_S, max_gap_s: float = MAX_GAP_S
+) -> dict[int, list[Segment]]:
+    """Each track's smoothed ground path, as the per-person summary computes it: per segment
+    (split at gaps over ``max_gap_s``) the times of its first and last rows, the node times and
+    the node positions (K, 2). The zones count on these (:mod:`mtvideo.zones.paths`)."""
+    out: dict[int, list[Segment]] = {}
+    if rows.empty:
+        return out
+    ordered = rows.sort_values(["track_id", "frame"], kind="stable")
+    for tid, track in ordered.groupby("track_id", sort=True):
+        t = track["time_s"].to_numpy(np.float64)
+        xy = track[["bev_x_m", "bev_y_m"]].to_numpy(np.float64)
+        pieces = _smoothed(t, xy, _row_weights(track), step_s, max_gap_s)
+        if pieces:
+            out[int(tid)] = pieces
+    return out
 
 
 def empty_people() -> pd.DataFrame:
