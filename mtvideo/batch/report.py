@@ -1,4 +1,5 @@
-"""The batch's own outputs: ``batch_report.csv`` and the combined ``all_tracks`` tables."""
+"""The batch's own outputs: ``batch_report.csv``, the combined ``all_tracks`` tables and the
+folder's ``report.html``."""
 
 from __future__ import annotations
 
@@ -45,10 +46,19 @@ def write_combined(
                 target.unlink()
             continue
         sources = [(job.name, out_root / f"{output_stem(job)}{spec.suffix}") for job in ok]
-        combine = _combine_parquet if target.suffix == ".parquet" else _combine_csv
+        combine = {".parquet": _combine_parquet, ".html": _combine_html}.get(
+            target.suffix, _combine_csv
+        )
         combine(target, sources)
         written[spec.key] = target
     return written
+
+
+def _combine_html(target: Path, sources: list[tuple[str, Path]]) -> None:
+    """The folder report: one line per video, totals, links (:mod:`mtvideo.report.folder`)."""
+    from mtvideo.report.folder import write_folder_report
+
+    write_folder_report(target, sources)
 
 
 def _combine_parquet(target: Path, sources: list[tuple[str, Path]]) -> None:

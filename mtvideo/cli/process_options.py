@@ -75,6 +75,21 @@ PROCESS_OPTIONS: dict[str, dict[str, Any]] = {
         "decls": ("--keypoints",),
         "help": "Add the 51 keypoint columns to the CSV.",
     },
+    "zones": {
+        "field": "zones.file",
+        "help": "Zones and counting lines (JSON, metres or pixels; docs/zones.md): writes "
+        "crossings, zones and occupancy tables.",
+    },
+    "bin_s": {
+        "field": "zones.bin_s",
+        "decls": ("--bin-s",),
+        "help": "Occupancy time bin with --zones (s).",
+    },
+    "report": {
+        "field": "output.report",
+        "decls": ("--report/--no-report",),
+        "help": "Self-contained HTML report.",
+    },
     "model": {
         "field": "model.checkpoint",
         "help": "MonoTransmotion checkpoint (default: shipped).",

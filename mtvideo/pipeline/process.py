@@ -40,6 +40,7 @@ from mtvideo.tracking.registry import OfflineTracker, check_tracker_name, create
 from mtvideo.tracking.types import Poses
 from mtvideo.video import VideoReader
 from mtvideo.video.frame import Frame
+from mtvideo.zones.ground import run_zones
 
 log = logging.getLogger(__name__)
 
@@ -263,10 +264,12 @@ def process_video(
     reader = VideoReader(
         video, settings.fps, settings.start_s, settings.end_s, strict=settings.strict_decode
     )
+    file_camera = None
     if settings.camera.file is not None:  # a bad camera file is refused before models load
-        Camera.from_file(settings.camera.file, image_size=reader.size)
+        file_camera = Camera.from_file(settings.camera.file, image_size=reader.size)
     check_tracker_name(settings.tracker.name)  # and an unknown tracker
     check_inputs(video, settings, force)
+    run_zones(settings, file_camera, reader.size)  # and bad zones, as far as they can be
     outputs = OutputSet(video, settings)
     total = reader.expected_frames()
     if total == 0:
@@ -275,6 +278,7 @@ def process_video(
     source = pose_source(models, settings, reader)
     clock = AnalysisClock(reader.fps, settings.analysis_fps)
     camera, camera_info, source = choose_camera(settings, reader, source, clock, total)
+    run_zones(settings, camera, reader.size)  # pixel shapes on this camera's ground
     stages = build_stages(models, settings, source, camera, clock.fps)
     run = Run(
         video, settings, reader, models, source, camera, camera_info, clock, stages, t_start=t_start

@@ -1,9 +1,10 @@
 """Settings of ``mtvideo process``: one frozen object, the single source of defaults.
 
 :class:`ProcessSettings` nests one group per stage: :class:`PoseSettings`, :class:`TrackerSettings`,
-:class:`CameraSettings`, :class:`ModelSettings` and :class:`OutputSettings`. Every policy that
-changes the outputs is a named field: it is recorded in ``summary.json`` and in the manifest hash
-(:meth:`ProcessSettings.manifest_dict`), so a changed policy redoes a video.
+:class:`CameraSettings`, :class:`ModelSettings`, :class:`OutputSettings` and
+:class:`ZoneSettings`. Every policy that changes the outputs is a named field: it is recorded in
+``summary.json`` and in the manifest hash (:meth:`ProcessSettings.manifest_dict`), so a changed
+policy redoes a video.
 """
 
 from __future__ import annotations
@@ -181,12 +182,15 @@ class OutputSettings:
         formats: trajectory tables to write (``csv``, ``parquet``).
         video: write the annotated MP4.
         keypoints: add the 51 keypoint columns to the CSV (the Parquet file always has them).
+        report: write the self-contained ``<stem>.report.html`` (and a folder's
+            ``report.html``).
     """
 
     dir: Path | None = None
     formats: tuple[str, ...] = FORMATS
     video: bool = True
     keypoints: bool = False
+    report: bool = True
 
     def __post_init__(self) -> None:
         formats = tuple(dict.fromkeys(f.strip().lower() for f in self.formats if f.strip()))
@@ -197,11 +201,33 @@ class OutputSettings:
 
 
 @dataclass(frozen=True)
+class ZoneSettings:
+    """Counting lines and zones on the ground (docs/zones.md).
+
+    Attributes:
+        file: the zones JSON (:mod:`mtvideo.zones.model`); None: no crossings, zones or
+            occupancy tables. It is read and checked here, before the first frame.
+        bin_s: the occupancy table's time bin.
+    """
+
+    file: Path | None = None
+    bin_s: float = 10.0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.bin_s) and self.bin_s > 0):
+            raise InputError(f"--bin-s must be > 0 seconds, got {self.bin_s}")
+        if self.file is not None:
+            from mtvideo.zones.model import read_zones
+
+            read_zones(self.file)
+
+
+@dataclass(frozen=True)
 class ProcessSettings:
     """Everything that changes what ``process`` writes.
 
     Attributes:
-        pose, tracker, camera, model, output: the stages' settings.
+        pose, tracker, camera, model, output, zones: the stages' settings.
         device: ``cpu``, ``cuda`` or ``auto`` for the networks.
         fps: frame-rate override for files whose header is wrong.
         start_s, end_s: process only this time window.
@@ -218,6 +244,7 @@ class ProcessSettings:
     camera: CameraSettings = field(default_factory=CameraSettings)
     model: ModelSettings = field(default_factory=ModelSettings)
     output: OutputSettings = field(default_factory=OutputSettings)
+    zones: ZoneSettings = field(default_factory=ZoneSettings)
     device: str = "auto"
     fps: float | None = None
     start_s: float | None = None
@@ -254,6 +281,7 @@ class ProcessSettings:
         files = {
             "poses": self.pose.poses_file,
             "camera": self.camera.file,
+            "zones": self.zones.file,
             "pose_weights": None if self.pose.poses_file else _pose_weights(self.pose),
             "model": self.model.checkpoint or _shipped_model(),
         }

@@ -15,10 +15,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from mtvideo.errors import InputError
-from mtvideo.zones.model import Shape, ZoneFile, check_shape
+from mtvideo.zones.model import Shape, ZoneFile, check_shape, read_zones
 
 if TYPE_CHECKING:
     from mtvideo.camera import Camera
+    from mtvideo.pipeline.settings import ProcessSettings
 
 #: longest pixel step of a mapped edge
 EDGE_STEP_PX = 8.0
@@ -109,3 +110,13 @@ def ground_zones(
         tuple(to_ground(s, camera, zones) for s in zones.zones),
         tuple(to_ground(s, camera, zones) for s in zones.lines),
     )
+
+
+def run_zones(
+    settings: ProcessSettings, camera: Camera | None, size: tuple[int, int]
+) -> GroundZones | None:
+    """The zones of a ``process`` run on the ground (None without ``--zones``); see
+    :func:`ground_zones` for ``camera`` None."""
+    if settings.zones.file is None:
+        return None
+    return ground_zones(read_zones(settings.zones.file), camera, size)

@@ -62,12 +62,13 @@ class SinkSpec:
 
 
 _SINKS: dict[str, SinkSpec] = {}
-_LAST = ("summary", "manifest")
+#: the report reads the summary and every table, the manifest records every other file's size
+_LAST = ("summary", "report", "manifest")
 
 
 def register_sink(spec: SinkSpec) -> None:
-    """Add (or replace) an output; outputs finish in registration order, summary and manifest
-    last (the manifest records the size of every other file)."""
+    """Add (or replace) an output; outputs finish in registration order, summary, report and
+    manifest last (the manifest records the size of every other file)."""
     check_target(spec.target, "sink")
     _SINKS[spec.key] = spec
     for key in _LAST:  # keep them at the end, in this order
@@ -114,6 +115,17 @@ def _video(settings: ProcessSettings) -> bool:
     return settings.output.video
 
 
+def _zone_table(fmt: str) -> Callable[[ProcessSettings], bool]:
+    def enabled(settings: ProcessSettings) -> bool:
+        return settings.zones.file is not None and fmt in settings.output.formats
+
+    return enabled
+
+
+def _report(settings: ProcessSettings) -> bool:
+    return settings.output.report
+
+
 _P = "mtvideo.pipeline.sinks."
 register_sink(
     SinkSpec("csv", ".tracks.csv", _P + "tables:open_csv", _table("csv"), "all_tracks.csv", "csv")
@@ -142,7 +154,19 @@ register_sink(
         "all_people.parquet",
     )
 )
+for _name in ("crossings", "zones", "occupancy"):
+    for _fmt in ("csv", "parquet"):
+        register_sink(
+            SinkSpec(
+                f"{_name}_{_fmt}",
+                f".{_name}.{_fmt}",
+                f"{_P}zones:open_{_name}_{_fmt}",
+                _zone_table(_fmt),
+                f"all_{_name}.{_fmt}",
+            )
+        )
 register_sink(SinkSpec("video", ".annotated.mp4", _P + "video:open_video", _video))
 register_sink(SinkSpec("bev", ".bev.png", _P + "bev:open_bev"))
 register_sink(SinkSpec("summary", ".summary.json", _P + "summary:open_summary"))
 register_sink(SinkSpec("manifest", ".manifest.json", _P + "manifest:open_manifest"))
+register_sink(SinkSpec("report", ".report.html", _P + "report:open_report", _report, "report.html"))
