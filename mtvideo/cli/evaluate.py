@@ -123,7 +123,55 @@ def evaluate_predictor_command(
     console.print(predictor_table(res, f"{trajectories} (4 observed + 6 predicted at 2 Hz{noise})"))
 
 
+def evaluate_zones_command(
+    zones: Annotated[Path, typer.Argument(help="The zones file (as for `process --zones`).")],
+    tracks: Annotated[Path, typer.Argument(help="<stem>.tracks.csv written by `mtvideo process`.")],
+    ground_truth: Annotated[
+        Path, typer.Argument(help="3D MOTChallenge ground truth (frame, id, box, conf, x, y, z).")
+    ],
+    start_frame: Annotated[
+        int,
+        typer.Option(
+            min=0,
+            help="Sequence frame (0-based) of the clip's first frame: GT frame = "
+            "clip frame + 1 + N.",
+        ),
+    ] = 0,
+    fps: Annotated[
+        float | None,
+        typer.Option(min=0.001, help="Frame rate (default: the run's summary, else the CSV)."),
+    ] = None,
+    camera_truth: Annotated[
+        Path | None,
+        typer.Option(
+            help="The true camera (JSON as for --camera), which places the pixel shapes for "
+            "the ground truth (default: the run's camera, right for a calibrated run)."
+        ),
+    ] = None,
+    json_out: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Line crossings per direction, zone entries, exits and dwell of a `process` output next
+    to the same counts from the ground truth's positions, by the same rules."""
+    from mtvideo.camera import Camera
+    from mtvideo.evaluation.gt3d import read_gt3d
+    from mtvideo.evaluation.tracks_csv import read_tracks_csv
+    from mtvideo.zones.evaluate import evaluate_zones, zone_tables
+    from mtvideo.zones.model import read_zones
+
+    shapes = read_zones(zones)
+    rows = read_tracks_csv(tracks)
+    gt = read_gt3d(ground_truth)
+    cam = Camera.from_file(camera_truth) if camera_truth is not None else None
+    res = evaluate_zones(shapes, rows, gt, start_frame=start_frame, fps=fps, camera_truth=cam)
+    if json_out:
+        _print_json(res)
+        return
+    for table in zone_tables(res):
+        console.print(table)
+
+
 def register(app: typer.Typer) -> None:
     """Add this stage's commands to ``app``."""
     app.command("evaluate-trajectories")(evaluate_trajectories_command)
+    app.command("evaluate-zones")(evaluate_zones_command)
     app.command("evaluate-predictor")(evaluate_predictor_command)

@@ -116,3 +116,23 @@ def evaluate_zones(
         "lines": lines,
         "zones": out_zones,
     }
+
+
+def zone_tables(res: dict) -> list:
+    """The result as two rich tables: lines (per direction) and zones (per quantity)."""
+    from rich import box
+    from rich.table import Table
+
+    lines = Table(title="line crossings: tool vs ground truth", box=box.SIMPLE_HEAD)
+    for name in ("line", "direction", "tool", "truth", "diff"):
+        lines.add_column(name, justify="left" if name in ("line", "direction") else "right")
+    for r in res["lines"]:
+        lines.add_row(r["line"], r["direction"], str(r["tool"]), str(r["truth"]), f"{r['diff']:+d}")
+    zones = Table(title="zones: tool vs ground truth", box=box.SIMPLE_HEAD)
+    for name in ("zone", "quantity", "tool", "truth", "difference"):
+        zones.add_column(name, justify="left" if name in ("zone", "quantity") else "right")
+    for r in res["zones"]:
+        rel = r["rel_diff"]
+        diff = f"{100 * rel:+.1f} %" if math.isfinite(rel) else "–"
+        zones.add_row(r["zone"], r["field"], f"{r['tool']:.4g}", f"{r['truth']:.4g}", diff)
+    return [lines, zones]
