@@ -16,6 +16,17 @@ from mtvideo.report.page import page, section, table
 from mtvideo.report.video import line_counts
 
 SUFFIX = ".report.html"
+#: the zones table's columns the folder report repeats (each video's report has them all)
+ZONE_SHOWN = (
+    "zone",
+    "entries",
+    "exits",
+    "people",
+    "visits",
+    "dwell_mean_s",
+    "dwell_median_s",
+    "peak_occupancy",
+)
 
 
 def _stem(report: Path) -> str:
@@ -70,11 +81,12 @@ def render_folder_report(sources: list[tuple[str, Path]], target: Path) -> str:
         for key, value in parts["totals"].items():
             total[key] += value
         if parts["zones"] is not None:
+            shown = parts["zones"][[c for c in ZONE_SHOWN if c in parts["zones"].columns]]
             zone_rows += [
                 [escape(name), *(escape(str(v)) for v in row)]
-                for row in parts["zones"].itertuples(index=False)
+                for row in shown.itertuples(index=False)
             ]
-            zone_header = list(parts["zones"].columns)
+            zone_header = list(shown.columns)
         if parts["crossings"] is not None:
             line_rows += [
                 [escape(name), *(escape(c) for c in row)] for row in line_counts(parts["crossings"])

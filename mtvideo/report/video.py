@@ -91,10 +91,10 @@ def camera_rows(summary: dict, camera: Camera) -> list[list[str]]:
         if value is None:
             continue
         band = selfcal.get(f"{key}_68")
-        text = f"± {std:g}" if std is not None else ""
+        text = f"± {std:.3g}" if std is not None else ""
         if band:
-            text += f" (68 %: {band[0]:g} to {band[1]:g})"
-        rows.append([f"estimate {key}", f"{value:g}", text])
+            text += f" (68 %: {band[0]:.4g} to {band[1]:.4g})"
+        rows.append([f"estimate {key}", f"{value:.4g}", text])
     if not selfcal.get("ok") and selfcal.get("reason"):
         rows.append(["self-calibration", "not used", str(selfcal["reason"])])
     return rows
@@ -106,7 +106,7 @@ def _intro(report: VideoReport) -> str:
     duration = inp.get("duration_s")
     dur = f"{duration:.1f} s" if isinstance(duration, int | float) else "?"
     return (
-        f"<p>{escape(str(inp.get('path', report.title)))}: {dur}, "
+        f"<p>{escape(report.title)}: {dur}, "
         f"{counts.get('frames', '?')} frames, {counts.get('tracks', '?')} tracks "
         f"(mtvideo {escape(str(s.get('mtvideo_version', '')))}). Positions are metres on the "
         "ground in the run's world frame.</p>"
