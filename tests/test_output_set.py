@@ -68,6 +68,7 @@ INJECTIONS = {
     "bev_plot": ("mtvideo.pipeline.sinks.bev.plot_bev", 1),
     "summary": ("mtvideo.pipeline.sinks.summary._write", 1),
     "manifest": ("mtvideo.pipeline.sinks.manifest.file_digest", 1),
+    "report": ("mtvideo.report.video.render_video_report", 1),
 }
 
 
@@ -78,7 +79,17 @@ def test_failure_anywhere_leaves_the_earlier_set_untouched(
     first = process_video(example_clip, settings)
     out = settings.output.dir
     assert sorted(first.outputs) == sorted(
-        ["csv", "parquet", "people_csv", "people_parquet", "video", "bev", "summary", "manifest"]
+        [
+            "csv",
+            "parquet",
+            "people_csv",
+            "people_parquet",
+            "video",
+            "bev",
+            "summary",
+            "report",
+            "manifest",
+        ]
     )
     before = _files(out)
 
