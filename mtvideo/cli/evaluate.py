@@ -155,7 +155,7 @@ def evaluate_zones_command(
     from mtvideo.camera import Camera
     from mtvideo.evaluation.gt3d import read_gt3d
     from mtvideo.evaluation.tracks_csv import read_tracks_csv
-    from mtvideo.zones.evaluate import evaluate_zones, zone_tables
+    from mtvideo.evaluation.zones import evaluate_zones, zone_tables
     from mtvideo.zones.model import read_zones
 
     shapes = read_zones(zones)

@@ -269,7 +269,7 @@ def process_video(
         file_camera = Camera.from_file(settings.camera.file, image_size=reader.size)
     check_tracker_name(settings.tracker.name)  # and an unknown tracker
     check_inputs(video, settings, force)
-    run_zones(settings, file_camera, reader.size)  # and bad zones, as far as they can be
+    run_zones(settings.zones.file, file_camera, reader.size)  # and bad zones, where they can be
     outputs = OutputSet(video, settings)
     total = reader.expected_frames()
     if total == 0:
@@ -278,7 +278,7 @@ def process_video(
     source = pose_source(models, settings, reader)
     clock = AnalysisClock(reader.fps, settings.analysis_fps)
     camera, camera_info, source = choose_camera(settings, reader, source, clock, total)
-    run_zones(settings, camera, reader.size)  # pixel shapes on this camera's ground
+    run_zones(settings.zones.file, camera, reader.size)  # pixel shapes on this camera's ground
     stages = build_stages(models, settings, source, camera, clock.fps)
     run = Run(
         video, settings, reader, models, source, camera, camera_info, clock, stages, t_start=t_start

@@ -18,8 +18,9 @@ from mtvideo.errors import InputError
 from mtvideo.zones.model import Shape, ZoneFile, check_shape, read_zones
 
 if TYPE_CHECKING:
+    from pathlib import Path
+
     from mtvideo.camera import Camera
-    from mtvideo.pipeline.settings import ProcessSettings
 
 #: longest pixel step of a mapped edge
 EDGE_STEP_PX = 8.0
@@ -113,10 +114,10 @@ def ground_zones(
 
 
 def run_zones(
-    settings: ProcessSettings, camera: Camera | None, size: tuple[int, int]
+    zones_file: Path | None, camera: Camera | None, size: tuple[int, int]
 ) -> GroundZones | None:
-    """The zones of a ``process`` run on the ground (None without ``--zones``); see
+    """The zones of a ``process`` run (``--zones``) on the ground, None without a file; see
     :func:`ground_zones` for ``camera`` None."""
-    if settings.zones.file is None:
+    if zones_file is None:
         return None
-    return ground_zones(read_zones(settings.zones.file), camera, size)
+    return ground_zones(read_zones(zones_file), camera, size)

@@ -41,7 +41,7 @@ class ReportSink(FinalFileSink):
     def __init__(self, path: Path, ctx: RunContext) -> None:
         super().__init__(path, self._render_report)
         self._ctx = ctx
-        self._ground = run_zones(ctx.settings, ctx.camera, ctx.size)
+        self._ground = run_zones(ctx.settings.zones.file, ctx.camera, ctx.size)
         self._chunks: list[dict[str, np.ndarray]] = []
         self._frame: np.ndarray | None = None
         self._most = -1

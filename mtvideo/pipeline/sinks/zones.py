@@ -68,7 +68,7 @@ class ZoneTableSink(FinalFileSink):
 
 def _opener(pick: Callable[[ZoneCounts], pd.DataFrame], writer) -> Callable:
     def open_table(path: Path, ctx: RunContext) -> ZoneTableSink:
-        ground = run_zones(ctx.settings, ctx.camera, ctx.size)
+        ground = run_zones(ctx.settings.zones.file, ctx.camera, ctx.size)
         assert ground is not None  # the sink is enabled by --zones
         return ZoneTableSink(path, ground, ctx.settings.zones.bin_s, pick, writer)
 
