@@ -86,7 +86,7 @@ def test_evaluate_zones_refuses_a_bad_file_too(tmp_path):
 
 def test_an_edited_zones_file_redoes_the_video(tmp_path):
     """The manifest hash covers the zones file's content, as it covers the camera file's."""
-    from mtvideo.batch.manifest import settings_hash
+    from mtvideo.pipeline.manifest import settings_hash
     from mtvideo.pipeline.settings import ProcessSettings, ZoneSettings
 
     path = _write(tmp_path, [{"name": "a", "points": SQUARE}])
