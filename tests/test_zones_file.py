@@ -85,13 +85,12 @@ def test_evaluate_zones_refuses_a_bad_file_too(tmp_path):
 
 
 def test_an_edited_zones_file_redoes_the_video(tmp_path):
-    """The manifest hash covers the zones file's content, as it covers the camera file's."""
-    from mtvideo.pipeline.manifest import settings_hash
+    """The manifest records the zones file's content, as it records the camera file's."""
     from mtvideo.pipeline.settings import ProcessSettings, ZoneSettings
 
     path = _write(tmp_path, [{"name": "a", "points": SQUARE}])
     settings = ProcessSettings(zones=ZoneSettings(file=path))
-    before = settings_hash(settings.manifest_dict())
-    assert settings_hash(settings.manifest_dict()) == before
+    before = settings.input_digests()["zones"]
+    assert before is not None and settings.input_digests()["zones"] == before
     _write(tmp_path, [{"name": "a", "points": SQUARE[::-1]}])
-    assert settings_hash(settings.manifest_dict()) != before
+    assert settings.input_digests()["zones"] != before
