@@ -57,6 +57,9 @@ def poses(
     conf: Annotated[
         float | None, typer.Option(help=f"YOLO person confidence (default {DEFAULT_CONF}).")
     ] = None,
+    runtime: Annotated[
+        str | None, typer.Option(help="YOLO runtime: auto (default), torch, openvino, onnxruntime.")
+    ] = None,
     long_edge: Annotated[
         int | None,
         typer.Option(help="OpenPifpaf: rescale the long edge to this many pixels (default none)."),
@@ -93,6 +96,7 @@ def poses(
         checkpoint=checkpoint,
         imgsz=imgsz,
         conf=conf,
+        runtime=runtime,
         long_edge=long_edge,
         keypoint_threshold=keypoint_threshold,
         instance_threshold=instance_threshold,

@@ -46,6 +46,10 @@ PROCESS_OPTIONS: dict[str, dict[str, Any]] = {
         "help": "OpenPifpaf checkpoint name/path or YOLO weights path.",
     },
     "imgsz": {"field": "pose.imgsz", "help": "YOLO inference size."},
+    "runtime": {
+        "field": "pose.runtime",
+        "help": "YOLO network runtime: auto, torch, openvino or onnxruntime.",
+    },
     "poses": {
         "field": "pose.poses_file",
         "help": "Use precomputed poses (OpenPifpaf JSON / JSON lines).",

@@ -42,6 +42,8 @@ class PoseSettings:
         poses_file: precomputed poses (OpenPifpaf JSON / mtvideo JSON lines) instead of a backend.
         keypoint_threshold: keypoints below this confidence count as missing for the model
             (None: the backend's own, ``PoseEstimator.model_keypoint_threshold``).
+        runtime: what runs the YOLO network: ``auto`` (the fastest compiled runtime installed,
+            :mod:`mtvideo.pose.runtimes`), ``torch``, ``openvino`` or ``onnxruntime``.
     """
 
     backend: str = "auto"
@@ -49,8 +51,14 @@ class PoseSettings:
     imgsz: int | None = None
     poses_file: Path | None = None
     keypoint_threshold: float | None = None
+    runtime: str = "auto"
 
     def __post_init__(self) -> None:
+        from mtvideo.pose.runtimes import RUNTIME_CHOICES
+
+        if self.runtime not in RUNTIME_CHOICES:
+            choices = ", ".join(RUNTIME_CHOICES)
+            raise InputError(f"--runtime must be one of {choices}, got {self.runtime!r}")
         if self.keypoint_threshold is not None and not 0.0 <= self.keypoint_threshold < 1.0:
             raise InputError(f"--kp-threshold must be in [0, 1), got {self.keypoint_threshold}")
 
@@ -245,6 +253,8 @@ class ProcessSettings:
         out = self.as_dict()
         out["output"].pop("dir", None)
         out.pop("extra", None)
+        # the FP32 runtimes give the same people (tests/test_pose_runtime_agreement.py)
+        out["pose"].pop("runtime", None)
         return out
 
     def input_files(self) -> dict[str, Path]:

@@ -26,6 +26,8 @@ _BACKEND_OPTIONS = {
     "instance_threshold": "openpifpaf",
     "imgsz": "yolo",
     "conf": "yolo",
+    # OpenPifpaf has no compiled runtime here: its checkpoints cannot be fetched to test one
+    "runtime": "yolo",
 }
 
 
@@ -107,12 +109,14 @@ def select_estimator(
             chosen (with ``auto`` it is the OpenPifpaf checkpoint).
         options: backend options left at ``None`` take the backend's default:
             ``long_edge``, ``keypoint_threshold``, ``instance_threshold`` (OpenPifpaf),
-            ``imgsz``, ``conf`` (YOLO).
+            ``imgsz``, ``conf``, ``runtime`` (YOLO).
     """
     unknown = sorted(set(options) - set(_BACKEND_OPTIONS))
     if unknown:
         raise TypeError(f"select_estimator got unknown options: {', '.join(unknown)}")
     given = {k: v for k, v in options.items() if v is not None}
+    if given.get("runtime") in ("auto", "torch") and pose != "yolo":
+        given.pop("runtime")  # what OpenPifpaf runs anyway
     if pose != AUTO and pose not in backend_names():
         choices = ", ".join(pose_choices())
         raise InputError(f"unknown pose backend {pose!r}; choose one of: {choices}")

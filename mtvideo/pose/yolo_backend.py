@@ -4,6 +4,10 @@ The default weights are ``yolo11n-pose.pt`` (see :mod:`mtvideo.pose.weights`); a
 Ultralytics pose weights work by path. Ultralytics is imported only when a model is created, and
 then quiet and offline: ``YOLO_OFFLINE`` and ``YOLO_VERBOSE=False`` are set unless the user set
 them, so it never checks for updates, sends events or downloads fonts and assets.
+
+With ``runtime`` other than ``torch`` the network runs compiled (OpenVINO or ONNX Runtime, see
+:mod:`mtvideo.pose.runtimes`), exported on the first frame of each size and cached; when that is
+impossible the backend says so in one warning line and runs the PyTorch weights.
 """
 
 from __future__ import annotations
@@ -20,6 +24,8 @@ import numpy as np
 from mtvideo.errors import InputError
 from mtvideo.io_utils import file_digest
 from mtvideo.pose.base import PoseEstimator, check_frame, resolve_device
+from mtvideo.pose.runtimes import AUTO, TORCH, RuntimeChoice, check_runtime_name, choose_runtime
+from mtvideo.pose.runtimes.letterbox import letterbox_shape
 from mtvideo.pose.types import N_KEYPOINTS, Person
 from mtvideo.pose.weights import resolve_yolo_weights
 
@@ -35,6 +41,7 @@ def import_ultralytics() -> ModuleType:
     """Import Ultralytics quiet and offline (user-set environment values win)."""
     os.environ.setdefault("YOLO_OFFLINE", "1")
     os.environ.setdefault("YOLO_VERBOSE", "False")
+    os.environ.setdefault("YOLO_AUTOINSTALL", "False")  # never pip-installs an export's needs
     import ultralytics
 
     return ultralytics
@@ -55,6 +62,8 @@ class YoloPoseEstimator(PoseEstimator):
         imgsz: inference size in pixels (long edge, rounded up by Ultralytics to its stride).
         conf: minimum person confidence.
         iou: IoU threshold of the non-maximum suppression.
+        runtime: ``auto`` (the fastest compiled runtime installed, on the CPU), ``torch``,
+            ``openvino`` or ``onnxruntime``.
     """
 
     name = "yolo"
@@ -70,6 +79,7 @@ class YoloPoseEstimator(PoseEstimator):
         imgsz: int = DEFAULT_IMGSZ,
         conf: float = DEFAULT_CONF,
         iou: float = DEFAULT_IOU,
+        runtime: str = AUTO,
     ) -> None:
         if imgsz < 32:
             raise InputError(f"--imgsz must be at least 32 pixels, got {imgsz}")
@@ -107,7 +117,56 @@ class YoloPoseEstimator(PoseEstimator):
                 f"these YOLO weights predict {kpt_shape[0]} keypoints, not the 17 COCO ones",
                 self.weights,
             )
+        self._runtime = self._choose_runtime(runtime)
+        #: compiled models by input shape (height, width), and the cache folder of each
+        self._compiled: dict[tuple[int, int], Any] = {}
+        self._compiled_paths: dict[tuple[int, int], str] = {}
         LOG.info("YOLO pose %s loaded on %s (imgsz %d)", self.weights.name, self.device, imgsz)
+
+    def _choose_runtime(self, requested: str) -> RuntimeChoice:
+        try:
+            check_runtime_name(requested)
+        except ValueError as exc:
+            raise InputError(f"--runtime: {exc}") from None
+        if self.device.type != "cpu":
+            if requested not in (AUTO, TORCH):
+                raise InputError(
+                    f"--runtime {requested} runs on the CPU; use --device cpu or --runtime torch"
+                )
+            return RuntimeChoice(requested, TORCH)
+        choice = choose_runtime(requested)
+        if choice.fallback is not None:
+            LOG.warning("pose runtime: running the network in PyTorch: %s", choice.fallback)
+        return choice
+
+    def _fall_back(self, reason: str) -> None:
+        """Run PyTorch from now on, saying why in one line."""
+        LOG.warning(
+            "pose runtime %s failed, running the network in PyTorch: %s",
+            self._runtime.runtime,
+            reason,
+        )
+        self._runtime = RuntimeChoice(self._runtime.requested, TORCH, fallback=reason)
+        self._compiled.clear()
+
+    def _compiled_for(self, shape: tuple[int, int]) -> Any | None:
+        """The compiled model for input ``shape`` (None: run PyTorch)."""
+        if self._runtime.runtime == TORCH:
+            return None
+        if shape not in self._compiled:
+            from mtvideo.pose.runtimes.export import cache_key, compiled_model
+
+            try:
+                key = cache_key(
+                    self._runtime.runtime, self._weights_sha256(), shape, self._ultralytics
+                )
+                model, folder = compiled_model(self.weights, key, self._ultralytics, shape)
+            except Exception as exc:  # export and runtimes raise many types
+                self._fall_back(f"{type(exc).__name__}: {exc}".splitlines()[0])
+                return None
+            self._compiled[shape] = model
+            self._compiled_paths[shape] = str(folder)
+        return self._compiled[shape]
 
     def __call__(self, frame_rgb: np.ndarray) -> list[Person]:
         return self.batch([frame_rgb])[0]
@@ -117,9 +176,29 @@ class YoloPoseEstimator(PoseEstimator):
             return []
         # Ultralytics takes NumPy images as BGR, like OpenCV
         images = [np.ascontiguousarray(check_frame(frame)[:, :, ::-1]) for frame in frames]
-        results = self._model.predict(
+        if self._runtime.runtime != TORCH:
+            people = [self._compiled_people(image) for image in images]
+            if all(p is not None for p in people):
+                return people  # type: ignore[return-value]
+        return [self._people(result) for result in self._predict(self._model, images, self.imgsz)]
+
+    def _compiled_people(self, image: np.ndarray) -> list[Person] | None:
+        """People in one BGR frame from the compiled network (None: it is not available)."""
+        shape = letterbox_shape(image.shape[0], image.shape[1], self.imgsz)
+        model = self._compiled_for(shape)
+        if model is None:
+            return None
+        try:
+            result = self._predict(model, [image], shape)[0]
+        except Exception as exc:  # a runtime failing at inference
+            self._fall_back(f"{type(exc).__name__}: {exc}".splitlines()[0])
+            return None
+        return self._people(result)
+
+    def _predict(self, model: Any, images: list[np.ndarray], imgsz: Any) -> list[Any]:
+        return model.predict(
             images,
-            imgsz=self.imgsz,
+            imgsz=imgsz,
             conf=self.conf,
             iou=self.iou,
             device=str(self.device),
@@ -127,7 +206,6 @@ class YoloPoseEstimator(PoseEstimator):
             verbose=False,
             save=False,
         )
-        return [self._people(result) for result in results]
 
     @staticmethod
     def _people(result: Any) -> list[Person]:
@@ -162,4 +240,19 @@ class YoloPoseEstimator(PoseEstimator):
             "imgsz": self.imgsz,
             "conf": self.conf,
             "iou": self.iou,
+            **self._describe_runtime(),
         }
+
+    def _describe_runtime(self) -> dict[str, Any]:
+        """Which runtime ran the network (as far as the run got) and how it was chosen."""
+        choice = self._runtime
+        info: dict[str, Any] = {"runtime": choice.runtime, "runtime_requested": choice.requested}
+        if choice.runtime != TORCH:
+            info["runtime_version"] = choice.version
+            info["compiled_models"] = [
+                {"input_hw": list(shape), "path": path}
+                for shape, path in self._compiled_paths.items()
+            ]
+        if choice.fallback is not None:
+            info["runtime_fallback_reason"] = choice.fallback
+        return info
