@@ -55,7 +55,8 @@ def frame100(example_clip) -> np.ndarray:
 
 @pytest.fixture(scope="session")
 def yolo() -> YoloPoseEstimator:
-    return YoloPoseEstimator(device="cpu")
+    # the PyTorch path; the compiled runtimes are tested in tests/test_pose_runtime*.py
+    return YoloPoseEstimator(device="cpu", runtime="torch")
 
 
 @pytest.fixture(scope="session")
