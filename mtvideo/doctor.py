@@ -130,6 +130,31 @@ def _pose_weights() -> list[Check]:
     return checks
 
 
+def _pose_runtime() -> Check:
+    """Which runtime ``--runtime auto`` would run the YOLO network on, and what is cached."""
+    from mtvideo.pose.runtimes import AUTO_ORDER, choose_runtime, runtime_version
+
+    found = []
+    for name in AUTO_ORDER:
+        try:
+            found.append(f"{name} {runtime_version(name)}")
+        except Exception as exc:  # a broken install raises more than ImportError
+            found.append(f"{name} not importable ({type(exc).__name__})")
+    chosen = choose_runtime("auto").runtime
+    cache = paths.weights_dir() / "yolo11n-pose.compiled"
+    cached = sorted(p.name for p in cache.glob("*")) if cache.is_dir() else []
+    detail = f"auto runs {chosen}; " + ", ".join(found) + f"; {len(cached)} compiled in {cache}"
+    if chosen == "torch":
+        return Check(
+            "pose runtime",
+            "warn",
+            detail,
+            required=False,
+            fix="pip install openvino (or onnxruntime) for a faster YOLO network on the CPU",
+        )
+    return Check("pose runtime", "ok", detail, required=False)
+
+
 def _model_weights() -> Check:
     """Load the shipped checkpoint for real: a truncated or foreign file fails here, not later."""
     from mtvideo.errors import MtvideoError
@@ -172,6 +197,7 @@ def run_checks() -> list[Check]:
         *_openpifpaf(),
         _pyav(),
         *_pose_weights(),
+        _pose_runtime(),
         _model_weights(),
         _caches(),
     ]
