@@ -48,7 +48,7 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import os
-import resource
+import shutil
 import statistics
 import subprocess
 import sys
@@ -127,27 +127,32 @@ def write_clip(
 
 @dataclass(frozen=True)
 class Timing:
-    """One whole process: wall seconds, and CPU seconds (user + system, all its threads). On a
-    VM shared with others the CPU time is the steadier of the two: waiting for a core adds wall
-    time, not CPU time."""
+    """One whole process: wall seconds, CPU seconds (user + system, all its threads) and peak
+    resident memory in MB (the largest of the process and the children it waited for; mtvideo
+    and Ultralytics run in one process each, so this is the tree's peak). On a VM shared with
+    others the CPU time is the steadier of the two times: waiting for a core adds wall time, not
+    CPU time."""
 
     wall: float
     cpu: float
+    rss_mb: float = 0.0
 
 
 def timed(cmd: list[str]) -> Timing:
     """Time one whole process; its output is kept only to report a failure."""
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    t0 = time.perf_counter()
-    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
-    wall = time.perf_counter() - t0
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    if proc.returncode != 0:
-        tail = (proc.stderr or proc.stdout).strip().splitlines()[-5:]
-        raise SystemExit(f"benchmark command failed ({proc.returncode}): {' '.join(cmd)}\n"
-                         + "\n".join(tail))  # fmt: skip
-    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-    return Timing(wall, cpu)
+    with tempfile.TemporaryFile() as log:
+        t0 = time.perf_counter()
+        proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT)
+        _, status, usage = os.wait4(proc.pid, 0)
+        wall = time.perf_counter() - t0
+        proc.returncode = os.waitstatus_to_exitcode(status)
+        if proc.returncode != 0:
+            log.seek(0)
+            tail = log.read().decode(errors="replace").strip().splitlines()[-5:]
+            raise SystemExit(f"benchmark command failed ({proc.returncode}): {' '.join(cmd)}\n"
+                             + "\n".join(tail))  # fmt: skip
+    cpu = usage.ru_utime + usage.ru_stime
+    return Timing(wall, cpu, usage.ru_maxrss / 1024)  # Linux reports kB
 
 
 def alternate(commands: dict[str, Callable[[], Timing]], rounds: int) -> dict[str, list[Timing]]:
@@ -169,7 +174,7 @@ def timing_table(title: str, runs: dict[str, list[Timing]], frames: int, base: s
     from rich.table import Table
 
     table = Table(title=title)
-    cols = ["run", "best wall s", "median wall s", "best CPU s", "wall ms/frame"]
+    cols = ["run", "best wall s", "median wall s", "best CPU s", "wall ms/frame", "peak RSS MB"]
     cols += [f"wall ÷ {label}", f"CPU ÷ {label}"]
     for col in cols:
         table.add_column(col, justify="left" if col == "run" else "right")
@@ -177,7 +182,8 @@ def timing_table(title: str, runs: dict[str, list[Timing]], frames: int, base: s
         wall = min(t.wall for t in values)
         cpu = min(t.cpu for t in values)
         row = [name, f"{wall:.2f}", f"{statistics.median(t.wall for t in values):.2f}",
-               f"{cpu:.2f}", f"{1000 * wall / frames:.0f}"]  # fmt: skip
+               f"{cpu:.2f}", f"{1000 * wall / frames:.0f}",
+               f"{max(t.rss_mb for t in values):.0f}"]  # fmt: skip
         if base is not None:
             row += [
                 f"{wall / best(runs[base], 'wall'):.3f}",
@@ -221,10 +227,14 @@ def byte_compile_mtvideo(console) -> None:
     console.print(f"PYTHONDONTWRITEBYTECODE is set: byte-compiled {package} as pip would")
 
 
-def mtvideo_cmd(args: argparse.Namespace, video: Path, out: Path, *extra: str) -> list[str]:
+def mtvideo_cmd(
+    args: argparse.Namespace, video: Path, out: Path, *extra: str, camera: bool = True
+) -> list[str]:
     cmd = [sys.executable, "-m", "mtvideo", "process", str(video), "--pose", "yolo"]
-    if args.camera is not None:
+    if camera and args.camera is not None:
         cmd += ["--camera", str(args.camera)]
+    if args.runtime is not None:
+        cmd += ["--runtime", args.runtime]
     return [*cmd, "--imgsz", str(args.imgsz), "--device", "cpu", "--output", str(out), *extra]
 
 
@@ -290,6 +300,28 @@ def stages_part(args: argparse.Namespace, console) -> None:
     )
 
 
+ULTRALYTICS_EXPORT = """
+import os, sys
+os.environ.setdefault("YOLO_OFFLINE", "1")
+os.environ.setdefault("YOLO_VERBOSE", "False")
+from ultralytics import YOLO
+print(YOLO(sys.argv[1], task="pose").export(format="openvino", imgsz=int(sys.argv[2])))
+"""
+
+
+def ultralytics_openvino(weights: Path, imgsz: int, tmp: Path) -> Path | None:
+    """Ultralytics' own OpenVINO export of ``weights`` as its users make it (square ``imgsz``),
+    written beside a copy of the weights in ``tmp``; None when OpenVINO is not installed."""
+    if importlib.util.find_spec("openvino") is None:
+        return None
+    copy = tmp / "ultralytics_export" / weights.name
+    copy.parent.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(weights, copy)
+    proc = subprocess.run([sys.executable, "-c", ULTRALYTICS_EXPORT, str(copy), str(imgsz)],
+                          capture_output=True, text=True, check=True)  # fmt: skip
+    return Path(proc.stdout.strip().splitlines()[-1])
+
+
 def ultralytics_part(args: argparse.Namespace, console, tmp: Path) -> None:
     from mtvideo.pose.weights import resolve_yolo_weights
 
@@ -303,28 +335,49 @@ def ultralytics_part(args: argparse.Namespace, console, tmp: Path) -> None:
     clip = tmp / f"{args.video.stem}.first{args.frames}.mp4"
     n = write_clip(args.video, clip, args.frames)
     out = Outputs(tmp / "ultralytics_part")
+    # one run beforehand, so that a compiled runtime's one-off export is in its cache
+    first = timed(mtvideo_cmd(args, clip, out(), "--no-video", camera=False))
+    console.print(f"first mtvideo run (exports the network once if not cached): {first.wall:.1f} s")
+
+    def track(model: Path) -> Callable[[], Timing]:
+        cmd = [sys.executable, "-c", ULTRALYTICS_TRACK, str(model), str(clip), str(args.imgsz)]
+        return lambda: timed(cmd)
+
     commands = {
-        "mtvideo process --no-video": lambda: timed(mtvideo_cmd(args, clip, out(), "--no-video")),
-        "mtvideo process + MP4": lambda: timed(mtvideo_cmd(args, clip, out())),
-        "ultralytics track": lambda: timed(
-            [sys.executable, "-c", ULTRALYTICS_TRACK, str(weights), str(clip), str(args.imgsz)]
+        "mtvideo --no-video": lambda: timed(
+            mtvideo_cmd(args, clip, out(), "--no-video", camera=False)
         ),
+        "mtvideo + MP4": lambda: timed(mtvideo_cmd(args, clip, out(), camera=False)),
+        "mtvideo --no-video --camera": lambda: timed(mtvideo_cmd(args, clip, out(), "--no-video")),
+        "ultralytics track": track(weights),
     }
+    exported = ultralytics_openvino(weights, args.imgsz, tmp)
+    if exported is not None:
+        commands["ultralytics track, OpenVINO"] = track(exported)
     runs = alternate(commands, max(args.rounds, 1))
-    ultra = "ultralytics track"
     title = f"whole processes on {n} frames of {args.video.name} (imgsz {args.imgsz})"
-    console.print(timing_table(title, runs, n, ultra, "ultralytics"))
-    ratios = {
-        name: (best(runs[name], "wall") / best(runs[ultra], "wall"),
-               best(runs[name], "cpu") / best(runs[ultra], "cpu"))
-        for name in runs
-    }  # fmt: skip
-    no_video, with_mp4 = ratios["mtvideo process --no-video"], ratios["mtvideo process + MP4"]
-    console.print(
-        f"ratio to ultralytics, best of {args.rounds} rounds (wall / CPU): --no-video "
-        f"{no_video[0]:.3f} / {no_video[1]:.3f} (target <= 1.10), with the MP4 "
-        f"{with_mp4[0]:.3f} / {with_mp4[1]:.3f} (target <= 1.20)"
-    )
+    console.print(timing_table(title, runs, n, "ultralytics track", "ultralytics"))
+
+    def ratio(name: str, base: str) -> str:
+        wall = best(runs[name], "wall") / best(runs[base], "wall")
+        cpu = best(runs[name], "cpu") / best(runs[base], "cpu")
+        return f"{wall:.3f} / {cpu:.3f}"
+
+    lines = [
+        f"ratios, best of {args.rounds} rounds (wall / CPU), no camera file:",
+        f"  --no-video ÷ ultralytics track: {ratio('mtvideo --no-video', 'ultralytics track')}"
+        " (target <= 0.80)",
+        f"  with the MP4 ÷ ultralytics track: {ratio('mtvideo + MP4', 'ultralytics track')}"
+        " (target <= 0.90)",
+    ]
+    if exported is not None:
+        lines.append(
+            "  --no-video ÷ ultralytics track on its OpenVINO export: "
+            f"{ratio('mtvideo --no-video', 'ultralytics track, OpenVINO')} (target <= 1.05)"
+        )
+    peak = max(t.rss_mb for values in runs.values() for t in values)
+    lines.append(f"peak RSS of any run: {peak:.0f} MB (target <= 1500)")
+    console.print("\n".join(lines))
 
 
 def fps25_part(args: argparse.Namespace, console, tmp: Path) -> None:
@@ -429,6 +482,9 @@ def main() -> None:
         help="fps25: keep the clip's clock (hold) or play its frames at 25 fps (fast)",
     )
     parser.add_argument("--imgsz", type=int, default=1280, help="YOLO inference size")
+    parser.add_argument(
+        "--runtime", default=None, help="mtvideo's --runtime (default: its own default)"
+    )
     parser.add_argument("--batch-frames", type=int, default=16, help="batch: frames timed")
     parser.add_argument("--only", default=",".join(PARTS), help=f"parts: {','.join(PARTS)}")
     args = parser.parse_args()
