@@ -132,10 +132,10 @@ def _pose_weights() -> list[Check]:
 
 def _pose_runtime() -> Check:
     """Which runtime ``--runtime auto`` would run the YOLO network on, and what is cached."""
-    from mtvideo.pose.runtimes import AUTO_ORDER, choose_runtime, runtime_version
+    from mtvideo.pose.runtimes import ONNXRUNTIME, OPENVINO, choose_runtime, runtime_version
 
     found = []
-    for name in AUTO_ORDER:
+    for name in (OPENVINO, ONNXRUNTIME):
         try:
             found.append(f"{name} {runtime_version(name)}")
         except Exception as exc:  # a broken install raises more than ImportError
@@ -150,7 +150,7 @@ def _pose_runtime() -> Check:
             "warn",
             detail,
             required=False,
-            fix="pip install openvino (or onnxruntime) for a faster YOLO network on the CPU",
+            fix="pip install openvino for a faster YOLO network on the CPU",
         )
     return Check("pose runtime", "ok", detail, required=False)
 

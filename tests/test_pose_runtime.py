@@ -152,13 +152,13 @@ def test_absent_runtime_falls_back_to_pytorch_in_one_line(
     assert not cache_entries(weights)
 
 
-def test_auto_takes_an_installed_runtime_and_skips_an_absent_one(monkeypatch):
+def test_auto_takes_openvino_and_else_pytorch(monkeypatch):
+    """ONNX Runtime was measured slower than PyTorch (docs/pose.md): auto never takes it."""
     assert choose_runtime("auto").runtime == OPENVINO
     monkeypatch.setitem(sys.modules, "openvino", None)
     choice = choose_runtime("auto")
-    assert choice.runtime == "onnxruntime" and choice.fallback is None
-    monkeypatch.setitem(sys.modules, "onnxruntime", None)
-    assert choose_runtime("auto").runtime == TORCH
+    assert choice.runtime == TORCH and choice.fallback is None
+    assert choose_runtime("onnxruntime").runtime == "onnxruntime"
     assert choose_runtime("torch").runtime == TORCH
 
 

@@ -5,8 +5,8 @@ network exported once, at the frame's letterbox shape, by Ultralytics' own expor
 beside the weights (:mod:`mtvideo.pose.runtimes.cache`); Ultralytics' predictor still does the
 letterbox, the decoding and the NMS, so the people are those of the PyTorch path.
 
-``auto`` takes the first of :data:`AUTO_ORDER` that is installed. The order is a measurement
-(docs/pose.md, "Compiled runtimes"), not a benchmark at every start.
+``auto`` takes the first of :data:`AUTO_ORDER` that is installed, else torch. The order is a
+measurement (docs/pose.md, "Compiled runtimes"), not a benchmark at every start.
 """
 
 from __future__ import annotations
@@ -21,8 +21,9 @@ AUTO = "auto"
 
 #: values ``--runtime`` accepts
 RUNTIME_CHOICES = (AUTO, TORCH, OPENVINO, ONNXRUNTIME)
-#: compiled runtimes, fastest first on the CPU (docs/pose.md)
-AUTO_ORDER = (OPENVINO, ONNXRUNTIME)
+#: the compiled runtimes ``auto`` tries, in order: those measured faster than PyTorch on the CPU
+#: (docs/pose.md; ONNX Runtime was slower, so ``auto`` without OpenVINO runs PyTorch)
+AUTO_ORDER = (OPENVINO,)
 #: the Ultralytics export format of each compiled runtime
 EXPORT_FORMAT = {OPENVINO: "openvino", ONNXRUNTIME: "onnx"}
 
