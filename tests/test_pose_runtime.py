@@ -170,3 +170,14 @@ def test_unknown_runtime_is_an_input_error():
         YoloPoseEstimator(device="cpu", runtime="tensorrt")
     with pytest.raises(InputError, match="--runtime must be one of auto, torch"):
         PoseSettings(runtime="fast")
+
+
+def test_doctor_names_the_runtime_auto_runs(monkeypatch):
+    from mtvideo.doctor import _pose_runtime  # one of run_checks(), without the slow others
+
+    check = _pose_runtime()
+    assert check.status == "ok" and check.detail.startswith("auto runs openvino")
+    monkeypatch.setitem(sys.modules, "openvino", None)
+    check = _pose_runtime()
+    assert check.status == "warn" and check.detail.startswith("auto runs torch")
+    assert "openvino not importable" in check.detail
