@@ -12,8 +12,6 @@ MAX_LINES = 80
 #: ``mtvideo/synth``), which that work's own branch splits; an entry that is short again fails
 #: the test, so the list only shrinks
 NOT_YET_SPLIT = {
-    ("mtvideo/calibration/check_image.py", "draw_check_image"),
-    ("mtvideo/calibration/selfcal.py", "self_calibrate"),
     ("mtvideo/synth/generate.py", "simulate"),
     ("mtvideo/synth/generate.py", "generate_dataset"),
 }
