@@ -24,7 +24,14 @@ import numpy as np
 from mtvideo.errors import InputError
 from mtvideo.io_utils import file_digest
 from mtvideo.pose.base import PoseEstimator, check_frame, resolve_device
-from mtvideo.pose.runtimes import AUTO, TORCH, RuntimeChoice, check_runtime_name, choose_runtime
+from mtvideo.pose.runtimes import (
+    AUTO,
+    TORCH,
+    RuntimeChoice,
+    check_runtime_name,
+    choose_runtime,
+    quiet_runtimes,
+)
 from mtvideo.pose.runtimes.letterbox import letterbox_shape
 from mtvideo.pose.types import N_KEYPOINTS, Person
 from mtvideo.pose.weights import resolve_yolo_weights
@@ -42,6 +49,7 @@ def import_ultralytics() -> ModuleType:
     os.environ.setdefault("YOLO_OFFLINE", "1")
     os.environ.setdefault("YOLO_VERBOSE", "False")
     os.environ.setdefault("YOLO_AUTOINSTALL", "False")  # never pip-installs an export's needs
+    quiet_runtimes()  # Ultralytics' OpenVINO export and backend import openvino themselves
     import ultralytics
 
     return ultralytics

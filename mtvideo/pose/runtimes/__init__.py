@@ -12,6 +12,7 @@ measurement (docs/pose.md, "Compiled runtimes"), not a benchmark at every start.
 from __future__ import annotations
 
 import importlib
+import os
 from dataclasses import dataclass
 
 TORCH = "torch"
@@ -45,9 +46,16 @@ class RuntimeChoice:
     fallback: str | None = None
 
 
+def quiet_runtimes() -> None:
+    """Keep the runtimes offline: OpenVINO's telemetry otherwise sends usage events from a
+    background thread when a model is converted (a user-set value wins)."""
+    os.environ.setdefault("OPENVINO_TELEMETRY_OPTOUT", "1")
+
+
 def runtime_version(name: str) -> str:
     """The installed version of compiled runtime ``name``; raises ``ImportError`` when absent
     or when it does not import."""
+    quiet_runtimes()
     module = importlib.import_module(name)
     return str(module.__version__)
 
