@@ -140,3 +140,24 @@ def test_a_name_too_long_fails_only_its_video_in_a_batch(tmp_path, example_clip,
     assert (out / "campus_walk.tracks.csv").is_file()
     report = (out / "batch_report.csv").read_text()
     assert "file name too long" in report
+
+
+def test_force_reaches_the_videos_of_a_batch(tmp_path, example_clip, short_poses):
+    """In a folder run, the refusals ``--force`` overrides are overridden there too: without it
+    the poses of another video fail the video, with it the video is done."""
+    poses = _poses_copy(short_poses, tmp_path / "poses")
+    _sidecar_names(poses, "street.mp4", 5000)
+    videos = tmp_path / "videos"
+    videos.mkdir()
+    shutil.copy(example_clip, videos / "campus_walk.mp4")
+    out = tmp_path / "out"
+    args = ["process", str(videos), "--poses", str(poses), "--no-video", "--jobs", "1"]
+    args += ["--no-self-calibration", "--end", "1", "-o", str(out)]
+    refused = runner.invoke(app, args, terminal_width=300)
+    assert refused.exit_code == 1, refused.output
+    assert "made from another video" in (out / "batch_report.csv").read_text()
+    assert not (out / "campus_walk.tracks.csv").exists()
+
+    forced = runner.invoke(app, [*args, "--force"], terminal_width=300)
+    assert forced.exit_code == 0, forced.output
+    assert (out / "campus_walk.tracks.csv").is_file()

@@ -17,10 +17,10 @@ from mtvideo.batch.job import JobResult
 from mtvideo.errors import InputError, ResourceError
 
 
-def _run_on_worker(job, settings_dict, out_root, settings_sha, versions) -> JobResult:
+def _run_on_worker(job, settings_dict, out_root, settings_sha, versions, force) -> JobResult:
     from mtvideo.batch.job import run_job
 
-    return run_job(job, settings_dict, out_root, settings_sha, versions)
+    return run_job(job, settings_dict, out_root, settings_sha, versions, force=force)
 
 
 def run_dask(
@@ -30,6 +30,7 @@ def run_dask(
     settings_sha: str,
     versions: dict,
     scheduler: str,
+    force: bool = False,
 ) -> Iterator[tuple[int, JobResult]]:
     """Submit one task per video to the scheduler at ``scheduler``; yield results as they come."""
     try:
@@ -54,6 +55,7 @@ def run_dask(
                 Path(out_root).resolve(),
                 settings_sha,
                 versions,
+                force,
                 pure=False,
                 key=f"mtvideo-{index}-{job.name}",
             )

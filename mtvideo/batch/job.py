@@ -60,16 +60,19 @@ def run_job(
     settings_sha256: str,
     versions: dict,
     progress: Callable[[int, int], None] | None = None,
+    force: bool = False,
 ) -> JobResult:
     """Process one video (its manifest is part of its output set); errors become a ``failed``
-    result. ``settings_sha256`` and ``versions`` are what the batch compared the manifest with."""
+    result. ``settings_sha256`` and ``versions`` are what the batch compared the manifest with;
+    ``force`` overrides the refusals that ``--force`` overrides for a single video (poses of
+    another video, another input's set under the same stem)."""
     from mtvideo.pipeline import process_video
 
     out_dir = Path(out_root) / job.rel.parent
     t0 = time.perf_counter()
     try:
         settings = settings_for(settings_dict, out_dir)
-        result = process_video(job.path, settings, _models(settings), progress)
+        result = process_video(job.path, settings, _models(settings), progress, force)
         return JobResult(
             job.name,
             "done",

@@ -21,7 +21,9 @@ from mtvideo.batch.job import JobResult
 from mtvideo.interrupts import interrupt_outside_imports
 
 
-def _worker(tasks, results, settings_dict, out_root, settings_sha, versions, threads) -> None:
+def _worker(
+    tasks, results, settings_dict, out_root, settings_sha, versions, threads, force
+) -> None:
     """Run videos from ``tasks`` until ``None``; Ctrl-C ends it quietly (the parent reports it).
 
     The process starts with SIGINT ignored (see :func:`_start_ignoring_sigint`), so Ctrl-C during
@@ -49,7 +51,7 @@ def _worker(tasks, results, settings_dict, out_root, settings_sha, versions, thr
                     _last[0] = done
                     results.put(("progress", _index, done, total))
 
-            res = run_job(job, settings_dict, out_root, settings_sha, versions, progress)
+            res = run_job(job, settings_dict, out_root, settings_sha, versions, progress, force)
             results.put(("done", index, res))
     except KeyboardInterrupt:
         # the video has discarded its temporary files; end the process here, without the
@@ -105,13 +107,14 @@ def run_local(
     versions: dict,
     n_workers: int,
     on_progress: Callable[[int, int, int], None] | None = None,
+    force: bool = False,
 ) -> Iterator[tuple[int, JobResult]]:
     """Run ``jobs`` on ``n_workers`` processes; yield ``(index, result)`` as videos finish."""
     ctx = mp.get_context("spawn")
     results = ctx.Queue()
     n_workers = max(1, min(n_workers, len(jobs)))
     threads = max(1, (os.cpu_count() or 1) // n_workers)
-    args = (results, settings_dict, out_root, settings_sha, versions, threads)
+    args = (results, settings_dict, out_root, settings_sha, versions, threads, force)
     pending = list(enumerate(jobs))
     pending.reverse()  # pop() from the end keeps the discovery order
     slots = [_Slot(ctx, args) for _ in range(n_workers)]

@@ -99,6 +99,7 @@ def run_batch(
             executor,
             scheduler,
             on_progress,
+            force,
         )
         for k, result in stream:
             index = todo[k]
@@ -146,29 +147,29 @@ def _complete_ones(
 
 
 def _results_stream(
-    todo_jobs, settings_dict, out_root, sha, versions, jobs, executor, scheduler, on_progress
+    todo_jobs, settings_dict, out_root, sha, versions, jobs, executor, scheduler, on_progress, force
 ):
     """(index into ``todo_jobs``, result) as the executor finishes each video."""
     if executor == "dask":
         from mtvideo.batch.dask_executor import run_dask
 
-        return run_dask(todo_jobs, settings_dict, out_root, sha, versions, scheduler or "")
+        return run_dask(todo_jobs, settings_dict, out_root, sha, versions, scheduler or "", force)
     if (jobs or default_jobs()) <= 1 or len(todo_jobs) == 1:
-        return _run_here(todo_jobs, settings_dict, out_root, sha, versions, on_progress)
+        return _run_here(todo_jobs, settings_dict, out_root, sha, versions, on_progress, force)
     from mtvideo.batch.local import run_local
 
     workers = jobs or default_jobs()
-    return run_local(todo_jobs, settings_dict, out_root, sha, versions, workers, on_progress)
+    return run_local(todo_jobs, settings_dict, out_root, sha, versions, workers, on_progress, force)
 
 
-def _run_here(jobs, settings_dict, out_root, sha, versions, on_progress):
+def _run_here(jobs, settings_dict, out_root, sha, versions, on_progress, force):
     for k, job in enumerate(jobs):
 
         def progress(done: int, total: int, _k=k) -> None:
             if on_progress is not None:
                 on_progress(_k, done, total)
 
-        yield k, run_job(job, settings_dict, out_root, sha, versions, progress)
+        yield k, run_job(job, settings_dict, out_root, sha, versions, progress, force)
 
 
 def _fill_counts(result: JobResult, summary_path: Path) -> None:
