@@ -3,8 +3,11 @@
 1. The localizer sees each track's last keypoint steps at 2 Hz (:mod:`mtvideo.pipeline.history`),
    causally and batched across the frame's tracks, and gives a 3D position with a Laplace scale b.
 2. With a known camera pose (a calibration file or a self-calibration), the feet fix the ground
-   position directly wherever they are seen (:func:`~mtvideo.pipeline.fusion.ground_position`);
-   both are fused by their uncertainties. Without a pose, the network's position is used as is.
+   position directly wherever they are seen (:func:`~mtvideo.pipeline.fusion.ground_position`).
+   Under a measured camera both are fused by their uncertainties; under an estimated one (the
+   self-calibration, or a file ``mtvideo calibrate`` wrote) the feet alone place everyone whose
+   feet are seen, as the network's distances run long there. Without a pose, the network's
+   position is used as is.
    Where the feet are not seen, the network's distance is first blended with a one-factor
    height prior read from every keypoint kept (:func:`height_prior_distance`): on real
    OpenPifpaf people without their legs the network alone is far off (KITTI, docs/provenance.md).
