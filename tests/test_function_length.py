@@ -11,10 +11,7 @@ MAX_LINES = 80
 #: the long functions of the self-calibration and the simulator (``mtvideo/calibration``,
 #: ``mtvideo/synth``), which that work's own branch splits; an entry that is short again fails
 #: the test, so the list only shrinks
-NOT_YET_SPLIT = {
-    ("mtvideo/synth/generate.py", "simulate"),
-    ("mtvideo/synth/generate.py", "generate_dataset"),
-}
+NOT_YET_SPLIT: set[tuple[str, str]] = set()
 
 
 def long_functions(root: Path, limit: int = MAX_LINES) -> list[tuple[str, str, int, int]]:

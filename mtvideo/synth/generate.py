@@ -129,22 +129,13 @@ def _horizontal_range(hc, pitch, vhalf, height, rmin, rmax, z_req):
     return d_lo, d_hi
 
 
-def simulate(
-    rng: np.random.Generator,
-    m: int,
-    settings: SynthSettings,
-    pool: TrackPool | None,
-    cameras: Cameras | None = None,
-    distance: np.ndarray | None = None,
-) -> tuple[dict[str, np.ndarray], np.ndarray]:
-    """Draw ``m`` candidate sequences; returns the arrays (see :data:`KEYS`) and a keep mask.
-
-    ``cameras`` (m sequences) and ``distance`` (m,) — the horizontal distance at the reference
-    frame — replace the random rigs and distances (used to mimic a given real setup).
-    """
+def _draw_motion(
+    rng: np.random.Generator, m: int, settings: SynthSettings, pool: TrackPool | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Ground tracks (m, T, 2) and their scene names: a real ETH/UCY window (mirrored half of the
+    time) for a ``real_fraction`` of them, a synthetic walk for the rest. The synthetic walks are
+    drawn for all ``m`` so that the random stream does not depend on how many are real."""
     T, dt = settings.steps, 1.0 / settings.fps
-    cams = sample_cameras(rng, m, T, dt) if cameras is None else cameras
-    # motion
     real = (rng.random(m) < settings.real_fraction) if pool is not None else np.zeros(m, bool)
     xy, _ = synthetic_trajectories(rng, m, T, dt)
     scene = np.full(m, SYNTHETIC_SCENE, dtype=object)
@@ -154,10 +145,21 @@ def simulate(
         rxy[mirror, :, 1] *= -1
         xy[real] = rxy
         scene[real] = pool.scene[k]
-    # people
-    height = sample_heights(rng, m, settings.child_fraction)
-    bodies = make_bodies(height, rng)
-    # placement relative to the camera at a reference frame
+    return xy, scene
+
+
+def _place_in_view(
+    rng: np.random.Generator,
+    cams: Cameras,
+    xy: np.ndarray,
+    height: np.ndarray,
+    settings: SynthSettings,
+    distance: np.ndarray | None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Rotate and move each track so that at a random reference frame the person stands in the
+    camera's view at a feasible distance; returns the world ground track and a feasible mask
+    (False where no distance keeps both the feet, or the hips, and the head in view)."""
+    m, T = xy.shape[:2]
     t_ref = rng.integers(0, T, m)
     ar = np.arange(m)
     R_ref = cams.R_world_from_cam[ar, t_ref]
@@ -185,18 +187,27 @@ def simulate(
         np.stack([cr * rel[..., 0] - sr * rel[..., 1], sr * rel[..., 0] + cr * rel[..., 1]], -1)
         + target[:, None, :]
     )
-    yaw = headings(ground, rng, dt=dt)
-    speed = np.linalg.norm(np.gradient(ground, dt, axis=1), axis=-1)
-    # skeleton in the world
-    ang = joint_angles(rng, bodies, speed, dt)
-    kp_world = body_to_world(keypoints_body_frame(bodies, ang), ground, yaw)
-    pos = np.concatenate([ground, np.broadcast_to(height[:, None, None] / 2, (m, T, 1))], -1)
-    # cameras see it
+    return ground, feasible
+
+
+def _observe(
+    rng: np.random.Generator,
+    cams: Cameras,
+    kp_world: np.ndarray,
+    pos: np.ndarray,
+    ground: np.ndarray,
+    yaw: np.ndarray,
+    height: np.ndarray,
+    settings: SynthSettings,
+) -> tuple[np.ndarray, np.ndarray]:
+    """What the detector reports: noisy 2D keypoints (zero where not valid) and the valid mask
+    (detected, in front of the camera and within ``distance_range``). The detector's noise
+    depends on the person's pixel height and on which side of the body faces the camera."""
     R, c = cams.R_world_from_cam, cams.cam_center
     uv, depth = project(kp_world, cams.K, R, c)
     _, zc = project(pos[:, :, None, :], cams.K, R, c)
     zc = zc[..., 0]
-    h_px = fy[:, None] * height[:, None] / np.maximum(zc, 1e-3)
+    h_px = cams.K[:, 1, 1][:, None] * height[:, None] / np.maximum(zc, 1e-3)
     to_cam = c[..., :2] - ground
     to_cam /= np.maximum(np.linalg.norm(to_cam, axis=-1, keepdims=True), 1e-9)
     cy_, sy_ = np.cos(yaw), np.sin(yaw)
@@ -207,17 +218,46 @@ def simulate(
     kps, detected = apply_detector(
         rng, uv, depth, h_px, cams.image_size, to_cam_body, settings.noise
     )
+    rmin, rmax = settings.distance_range
     r = np.linalg.norm(pos - c, axis=-1)
     valid = detected & (zc > 0.5) & (r >= rmin) & (r <= rmax)
     kps[~valid] = 0.0
+    return kps, valid
+
+
+def simulate(
+    rng: np.random.Generator,
+    m: int,
+    settings: SynthSettings,
+    pool: TrackPool | None,
+    cameras: Cameras | None = None,
+    distance: np.ndarray | None = None,
+) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """Draw ``m`` candidate sequences; returns the arrays (see :data:`KEYS`) and a keep mask.
+
+    ``cameras`` (m sequences) and ``distance`` (m,) — the horizontal distance at the reference
+    frame — replace the random rigs and distances (used to mimic a given real setup).
+    """
+    T, dt = settings.steps, 1.0 / settings.fps
+    cams = sample_cameras(rng, m, T, dt) if cameras is None else cameras
+    xy, scene = _draw_motion(rng, m, settings, pool)
+    height = sample_heights(rng, m, settings.child_fraction)
+    bodies = make_bodies(height, rng)
+    ground, feasible = _place_in_view(rng, cams, xy, height, settings, distance)
+    yaw = headings(ground, rng, dt=dt)
+    speed = np.linalg.norm(np.gradient(ground, dt, axis=1), axis=-1)
+    ang = joint_angles(rng, bodies, speed, dt)
+    kp_world = body_to_world(keypoints_body_frame(bodies, ang), ground, yaw)
+    pos = np.concatenate([ground, np.broadcast_to(height[:, None, None] / 2, (m, T, 1))], -1)
+    kps, valid = _observe(rng, cams, kp_world, pos, ground, yaw, height, settings)
     keep = feasible & (valid.sum(1) >= settings.min_valid_steps)
     moving = np.clip(speed.mean(1) / 1.3, 0, 1)
     out = {
         "keypoints": kps.astype(np.float32),
         "K": cams.K.astype(np.float32),
         "image_size": cams.image_size.astype(np.int32),
-        "R_world_from_cam": R.astype(np.float32),
-        "cam_center": c.astype(np.float32),
+        "R_world_from_cam": cams.R_world_from_cam.astype(np.float32),
+        "cam_center": cams.cam_center.astype(np.float32),
         "pos_world": pos.astype(np.float32),
         "box_size": box_size(bodies, rng, moving).astype(np.float32),
         "yaw_world": np.angle(np.exp(1j * yaw)).astype(np.float32),
@@ -283,6 +323,106 @@ def _make_shard(job: tuple) -> tuple[str, int]:
     return path, n
 
 
+def _check_inputs(
+    out: str | Path, n: int, eth_ucy: str | Path | None, overwrite: bool
+) -> tuple[Path, str | None]:
+    """Refuse a bad count, an output that is a file or a non-empty folder (unless
+    ``overwrite``) and a missing ETH/UCY folder before anything is written; returns the output as
+    a Path and the ETH/UCY folder as an absolute path (workers find it from any folder)."""
+    if n < 1:
+        raise InputError(f"--n must be positive, got {n}")
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise InputError("output exists and is not a folder", out)
+    if out.is_dir() and any(out.iterdir()) and not overwrite:
+        raise InputError("output folder is not empty; choose another or pass --overwrite", out)
+    if eth_ucy is None:
+        return out, None
+    eth_ucy = str(Path(eth_ucy).resolve())
+    if not Path(eth_ucy).is_dir():
+        raise InputError("ETH/UCY folder not found (use --real-fraction 0 to go without)", eth_ucy)
+    return out, eth_ucy
+
+
+def _plan_shards(
+    out: Path,
+    seed: int,
+    settings: SynthSettings,
+    eth_ucy: str | None,
+    counts: dict[str, int],
+    overwrite: bool,
+) -> tuple[list[tuple], dict[str, list[str]]]:
+    """One job per shard (each carries its own seed triple, so the files do not depend on the
+    number of workers) and the shard names of each split; makes the split folders and, with
+    ``overwrite``, removes the old shards so none of a previous, larger dataset is left."""
+    split_scenes = settings.split_scenes()
+    jobs, shards = [], {}
+    for si, split in enumerate(SPLITS):
+        (out / split).mkdir(parents=True, exist_ok=True)
+        if overwrite:
+            for old in (out / split).glob("shard-*.npz"):
+                old.unlink()
+        shards[split] = []
+        for i, start in enumerate(range(0, counts[split], settings.shard_size)):
+            k = min(settings.shard_size, counts[split] - start)
+            name = f"shard-{i:05d}.npz"
+            shards[split].append(name)
+            jobs.append(
+                (str(out / split / name), seed, si, i, k, settings, eth_ucy, split_scenes[split])
+            )
+    return jobs, shards
+
+
+def _run_jobs(jobs: list[tuple], workers: int, progress: Callable[[int], None] | None) -> None:
+    """Write the shards, in this process or in ``workers`` processes, reporting the number of
+    sequences finished after each shard in job order."""
+    done = 0
+    if workers <= 1 or len(jobs) == 1:
+        for job in jobs:
+            done += _make_shard(job)[1]
+            if progress:
+                progress(done)
+        return
+    with ProcessPoolExecutor(max_workers=workers, mp_context=_mp_context()) as ex:
+        for _, k in ex.map(_make_shard, jobs):
+            done += k
+            if progress:
+                progress(done)
+
+
+def _metadata(
+    n: int,
+    seed: int,
+    settings: SynthSettings,
+    real: bool,
+    counts: dict[str, int],
+    shards: dict[str, list[str]],
+) -> dict:
+    """The ``meta.json`` content: enough to tell how the dataset was made and to read it back
+    (``real`` says whether any ETH/UCY motion was used, else no split lists real scenes)."""
+    split_scenes = settings.split_scenes()
+    return {
+        "format": "mtvideo-synth",
+        "generator_version": GENERATOR_VERSION,
+        "mtvideo_version": __version__,
+        "seed": seed,
+        "n": n,
+        "steps": settings.steps,
+        "fps": settings.fps,
+        "counts": counts,
+        "shards": shards,
+        "splits": {
+            s: {
+                "real_scenes": list(split_scenes[s]) if real else [],
+                "synthetic_scene_id": SYNTHETIC_SCENE,
+            }
+            for s in SPLITS
+        },
+        "keys": list(KEYS),
+        "settings": _jsonable(asdict(settings)),
+    }
+
+
 def generate_dataset(
     out: str | Path,
     n: int,
@@ -309,71 +449,15 @@ def generate_dataset(
         The metadata written to ``meta.json``.
     """
     settings = settings or SynthSettings()
-    if n < 1:
-        raise InputError(f"--n must be positive, got {n}")
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise InputError("output exists and is not a folder", out)
-    if out.is_dir() and any(out.iterdir()) and not overwrite:
-        raise InputError("output folder is not empty; choose another or pass --overwrite", out)
-    if eth_ucy is not None:
-        eth_ucy = str(Path(eth_ucy).resolve())
-        if not Path(eth_ucy).is_dir():
-            raise InputError(
-                "ETH/UCY folder not found (use --real-fraction 0 to go without)", eth_ucy
-            )
-    split_scenes = settings.split_scenes()
+    out, eth_ucy = _check_inputs(out, n, eth_ucy, overwrite)
     counts = settings.split_counts(n)
-    jobs, shards = [], {}
-    for si, split in enumerate(SPLITS):
-        (out / split).mkdir(parents=True, exist_ok=True)
-        if overwrite:
-            for old in (out / split).glob("shard-*.npz"):
-                old.unlink()
-        shards[split] = []
-        for i, start in enumerate(range(0, counts[split], settings.shard_size)):
-            k = min(settings.shard_size, counts[split] - start)
-            name = f"shard-{i:05d}.npz"
-            shards[split].append(name)
-            jobs.append(
-                (str(out / split / name), seed, si, i, k, settings, eth_ucy, split_scenes[split])
-            )
-    if eth_ucy is not None and settings.real_fraction > 0:  # fail early on missing scenes
-        for scenes in split_scenes.values():
-            load_scenes(eth_ucy, scenes)
-    done = 0
-    if workers <= 1 or len(jobs) == 1:
-        for job in jobs:
-            done += _make_shard(job)[1]
-            if progress:
-                progress(done)
-    else:
-        with ProcessPoolExecutor(max_workers=workers, mp_context=_mp_context()) as ex:
-            for _, k in ex.map(_make_shard, jobs):
-                done += k
-                if progress:
-                    progress(done)
+    jobs, shards = _plan_shards(out, seed, settings, eth_ucy, counts, overwrite)
     real = eth_ucy is not None and settings.real_fraction > 0
-    meta = {
-        "format": "mtvideo-synth",
-        "generator_version": GENERATOR_VERSION,
-        "mtvideo_version": __version__,
-        "seed": seed,
-        "n": n,
-        "steps": settings.steps,
-        "fps": settings.fps,
-        "counts": counts,
-        "shards": shards,
-        "splits": {
-            s: {
-                "real_scenes": list(split_scenes[s]) if real else [],
-                "synthetic_scene_id": SYNTHETIC_SCENE,
-            }
-            for s in SPLITS
-        },
-        "keys": list(KEYS),
-        "settings": _jsonable(asdict(settings)),
-    }
+    if real:  # fail early on missing scenes
+        for scenes in settings.split_scenes().values():
+            load_scenes(eth_ucy, scenes)
+    _run_jobs(jobs, workers, progress)
+    meta = _metadata(n, seed, settings, real, counts, shards)
     with atomic_open(out / "meta.json") as fh:
         json.dump(meta, fh, indent=2, sort_keys=True)
         fh.write("\n")
