@@ -50,7 +50,7 @@ sys.path.insert(0, str(ROOT))
 
 from mtvideo.calibration import self_calibrate, simple_pose_of  # noqa: E402
 from mtvideo.calibration.geometry import hfov_from_focal  # noqa: E402
-from mtvideo.calibration.simulated import simulated_crowd  # noqa: E402
+from mtvideo.synth.simulated_crowd import simulated_crowd  # noqa: E402
 
 
 def errors(result, camera, width: int) -> dict[str, float]:

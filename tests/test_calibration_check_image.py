@@ -10,7 +10,7 @@ import pytest
 
 from mtvideo.calibration.check_image import draw_check_image, person_stature
 from mtvideo.calibration.geometry import simple_camera
-from mtvideo.calibration.simulated import simulated_crowd
+from mtvideo.synth.simulated_crowd import simulated_crowd
 
 
 def test_horizon_is_drawn_at_the_cameras_horizon():

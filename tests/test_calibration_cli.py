@@ -11,10 +11,10 @@ from typer.testing import CliRunner
 
 from mtvideo.calibration import simple_pose_of
 from mtvideo.calibration.geometry import hfov_from_focal
-from mtvideo.calibration.simulated import simulated_crowd
 from mtvideo.camera import Camera
 from mtvideo.cli import app
 from mtvideo.pose.jsonio import PoseJsonlWriter
+from mtvideo.synth.simulated_crowd import simulated_crowd
 from mtvideo.video import VideoWriter
 
 runner = CliRunner()

@@ -12,8 +12,8 @@ import pytest
 from mtvideo.calibration import self_calibrate, simple_pose_of
 from mtvideo.calibration.geometry import hfov_from_focal
 from mtvideo.calibration.observations import KEYPOINT_RATIOS
-from mtvideo.calibration.simulated import simulated_crowd
 from mtvideo.camera import Camera
+from mtvideo.synth.simulated_crowd import simulated_crowd
 
 #: Tolerances for a crowd of 30 and pitch 8–35° (about the 90th percentiles of the error table in
 #: docs/calibration.md): relative FOV and height, pitch and roll in degrees.

@@ -10,7 +10,7 @@ from mtvideo.calibration import people, self_calibrate
 from mtvideo.calibration.observations import collapse_static, extract, thin
 from mtvideo.calibration.people_jacobian import jacobian
 from mtvideo.calibration.selfcal import MAX_FIT_OBSERVATIONS
-from mtvideo.calibration.simulated import simulated_crowd
+from mtvideo.synth.simulated_crowd import simulated_crowd
 
 
 def _crowd_observations(n_people: int, frames: int, seed: int = 1):

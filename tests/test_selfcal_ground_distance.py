@@ -9,9 +9,9 @@ from typer.testing import CliRunner
 
 from mtvideo.calibration import self_calibrate
 from mtvideo.calibration.ground_distance import GroundDistance, parse_ground_distance
-from mtvideo.calibration.simulated import simulated_crowd
 from mtvideo.cli import app
 from mtvideo.errors import InputError
+from mtvideo.synth.simulated_crowd import simulated_crowd
 
 #: (height, pitch, roll, hfov, seed)
 CAMERAS = [(7.0, 16.5, 3.0, 36.0, 1), (10.0, 30.0, 0.0, 50.0, 3), (5.0, 20.0, 2.0, 60.0, 8),

@@ -7,7 +7,7 @@ import numpy as np
 
 from mtvideo.calibration import self_calibrate, simple_pose_of
 from mtvideo.calibration.geometry import hfov_from_focal
-from mtvideo.calibration.simulated import simulated_crowd
+from mtvideo.synth.simulated_crowd import simulated_crowd
 
 #: (people, frames, seed, frozen): few people, a few frames, and a crowd that stands still.
 THIN = [(5, 40, 21, False), (5, 40, 22, False), (20, 6, 23, False), (20, 6, 24, False),

@@ -1,7 +1,7 @@
 """Crowds of real walkers in front of one static camera: the self-calibration's generalization
 test (``benchmarks/calibration.py --sim``).
 
-Unlike :func:`mtvideo.calibration.simulated.simulated_crowd` (synthetic walks, everyone present
+Unlike :func:`mtvideo.synth.simulated_crowd.simulated_crowd` (synthetic walks, everyone present
 for the whole clip), every person here walks a real ETH/UCY track (all seven scene files, with
 their own speeds, turns and stops; people who stand come from the same files and from an explicit
 share of standers) and is in the clip for a window of it only, as people pass through a real
@@ -18,12 +18,12 @@ from functools import lru_cache
 import numpy as np
 
 from mtvideo.calibration.geometry import focal_from_hfov
-from mtvideo.calibration.simulated import Crowd
 from mtvideo.camera import Camera
 from mtvideo.pose.types import Person
 from mtvideo.synth.cameras import Cameras, rotation_world_from_cam
 from mtvideo.synth.detector_noise import NoiseModel
 from mtvideo.synth.generate import SynthSettings, simulate
+from mtvideo.synth.simulated_crowd import Crowd
 from mtvideo.synth.trajectories import SCENES, Track, TrackPool, load_scenes
 
 #: Seconds of a real track that one person spends in the clip (a pass through the view).
