@@ -15,13 +15,17 @@ from mtvideo.pipeline.settings import (
     PoseSettings,
     ProcessSettings,
     TrackerSettings,
+    ZoneSettings,
 )
 from mtvideo.tracking.poses import BoxPadding
+
+#: a real zones file: the settings read and check it when they are made
+ZONES = Path(__file__).resolve().parents[1] / "examples" / "campus_walk.zones.json"
 
 
 def _changed() -> ProcessSettings:
     return ProcessSettings(
-        pose=PoseSettings("yolo", "w.pt", 960, Path("p.jsonl"), 0.4),
+        pose=PoseSettings("yolo", "w.pt", 960, Path("p.jsonl"), 0.4, runtime="torch"),
         tracker=TrackerSettings(
             "other", 0.5, False, False, {"max_age": 40}, False, 2.0, BoxPadding(0.2, 0.1, 0.3)
         ),
@@ -34,7 +38,8 @@ def _changed() -> ProcessSettings:
             FeetModel(0.2, 0.4, 0.1, 0.3, 5.0, 2.0, True, 0.5, 0.9, 0.2),
             "cv",
         ),
-        output=OutputSettings(Path("out"), ("parquet",), False, True),
+        output=OutputSettings(Path("out"), ("parquet",), False, True, report=False),
+        zones=ZoneSettings(ZONES, bin_s=30.0),
         device="cpu",
         fps=12.0,
         start_s=1.0,
