@@ -35,23 +35,30 @@ def _print_json(obj: dict) -> None:
     typer.echo(json.dumps(clean(obj), indent=2))
 
 
+#: the arguments and options that the commands scoring a run against 3D ground truth share
+TracksArg = Annotated[Path, typer.Argument(help="<stem>.tracks.csv written by `mtvideo process`.")]
+GroundTruthArg = Annotated[
+    Path, typer.Argument(help="3D MOTChallenge ground truth (frame, id, box, conf, x, y, z).")
+]
+StartFrameOpt = Annotated[
+    int,
+    typer.Option(
+        min=0,
+        help="Sequence frame (0-based) of the clip's first frame: GT frame = clip frame + 1 + N.",
+    ),
+]
+FpsOpt = Annotated[
+    float | None,
+    typer.Option(min=0.001, help="Frame rate (default: the run's summary, else the CSV)."),
+]
+JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON object.")]
+
+
 def evaluate_trajectories_command(
-    tracks: Annotated[Path, typer.Argument(help="<stem>.tracks.csv written by `mtvideo process`.")],
-    ground_truth: Annotated[
-        Path, typer.Argument(help="3D MOTChallenge ground truth (frame, id, box, conf, x, y, z).")
-    ],
-    start_frame: Annotated[
-        int,
-        typer.Option(
-            min=0,
-            help="Sequence frame (0-based) of the clip's first frame: GT frame = "
-            "clip frame + 1 + N.",
-        ),
-    ] = 0,
-    fps: Annotated[
-        float | None,
-        typer.Option(min=0.001, help="Frame rate (default: the run's summary, else the CSV)."),
-    ] = None,
+    tracks: TracksArg,
+    ground_truth: GroundTruthArg,
+    start_frame: StartFrameOpt = 0,
+    fps: FpsOpt = None,
     camera_truth: Annotated[
         Path | None,
         typer.Option(
@@ -59,7 +66,7 @@ def evaluate_trajectories_command(
             "moved into a self-calibrated run's camera-centred frame."
         ),
     ] = None,
-    json_out: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    json_out: JsonOpt = False,
 ) -> None:
     """Recall, BEV and distance error, uncertainty coverage, prediction vs constant velocity and
     Kalman on the same own tracks, and HOTA/IDF1 of a `process` output."""
@@ -97,7 +104,7 @@ def evaluate_predictor_command(
     model: Annotated[
         Path | None, typer.Option(help="MonoTransmotion checkpoint for mt (default: shipped).")
     ] = None,
-    json_out: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    json_out: JsonOpt = False,
 ) -> None:
     """ADE/FDE of predictors from true positions on every 4 + 6 window at 2 Hz."""
     import torch
@@ -125,22 +132,10 @@ def evaluate_predictor_command(
 
 def evaluate_zones_command(
     zones: Annotated[Path, typer.Argument(help="The zones file (as for `process --zones`).")],
-    tracks: Annotated[Path, typer.Argument(help="<stem>.tracks.csv written by `mtvideo process`.")],
-    ground_truth: Annotated[
-        Path, typer.Argument(help="3D MOTChallenge ground truth (frame, id, box, conf, x, y, z).")
-    ],
-    start_frame: Annotated[
-        int,
-        typer.Option(
-            min=0,
-            help="Sequence frame (0-based) of the clip's first frame: GT frame = "
-            "clip frame + 1 + N.",
-        ),
-    ] = 0,
-    fps: Annotated[
-        float | None,
-        typer.Option(min=0.001, help="Frame rate (default: the run's summary, else the CSV)."),
-    ] = None,
+    tracks: TracksArg,
+    ground_truth: GroundTruthArg,
+    start_frame: StartFrameOpt = 0,
+    fps: FpsOpt = None,
     camera_truth: Annotated[
         Path | None,
         typer.Option(
@@ -148,7 +143,7 @@ def evaluate_zones_command(
             "the ground truth (default: the run's camera, right for a calibrated run)."
         ),
     ] = None,
-    json_out: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    json_out: JsonOpt = False,
 ) -> None:
     """Line crossings per direction, zone entries, exits and dwell of a `process` output next
     to the same counts from the ground truth's positions, by the same rules."""
