@@ -55,7 +55,8 @@ def clip_25fps(tmp_path_factory, example_clip):
 
 
 def test_25fps_clip_at_7fps(tmp_path, clip_25fps, short_poses):
-    out = _run(clip_25fps, short_poses, tmp_path / "out", "--analysis-fps", "7")
+    # the poses are the source clip's (its sidecar names campus_walk.mp4): --force takes them
+    out = _run(clip_25fps, short_poses, tmp_path / "out", "--analysis-fps", "7", "--force")
     rows = pd.read_csv(out / "campus_25fps.tracks.csv")
     summary = json.loads((out / "campus_25fps.summary.json").read_text())
     analysed = summary["analysis"]["frames"]
