@@ -25,7 +25,7 @@ ZONES = Path(__file__).resolve().parents[1] / "examples" / "campus_walk.zones.js
 
 def _changed() -> ProcessSettings:
     return ProcessSettings(
-        pose=PoseSettings("yolo", "w.pt", 960, Path("p.jsonl"), 0.4, runtime="torch"),
+        pose=PoseSettings("yolo", "w.pt", 960, Path("p.jsonl"), 0.4, runtime="openvino"),
         tracker=TrackerSettings(
             "other", 0.5, False, False, {"max_age": 40}, False, 2.0, BoxPadding(0.2, 0.1, 0.3)
         ),

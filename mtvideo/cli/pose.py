@@ -58,7 +58,7 @@ def poses(
         float | None, typer.Option(help=f"YOLO person confidence (default {DEFAULT_CONF}).")
     ] = None,
     runtime: Annotated[
-        str | None, typer.Option(help="YOLO runtime: auto (default), torch, openvino, onnxruntime.")
+        str | None, typer.Option(help="YOLO runtime: torch (default), auto, openvino, onnxruntime.")
     ] = None,
     long_edge: Annotated[
         int | None,

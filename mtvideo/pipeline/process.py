@@ -70,8 +70,7 @@ class Models:
             from mtvideo.pose.select import select_estimator
 
             opts = {} if settings.pose.imgsz is None else {"imgsz": settings.pose.imgsz}
-            if settings.pose.runtime != "auto":
-                opts["runtime"] = settings.pose.runtime
+            opts["runtime"] = settings.pose.runtime
             pose = select_estimator(
                 settings.pose.backend,
                 device=settings.device,

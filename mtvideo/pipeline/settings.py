@@ -43,8 +43,10 @@ class PoseSettings:
         poses_file: precomputed poses (OpenPifpaf JSON / mtvideo JSON lines) instead of a backend.
         keypoint_threshold: keypoints below this confidence count as missing for the model
             (None: the backend's own, ``PoseEstimator.model_keypoint_threshold``).
-        runtime: what runs the YOLO network: ``auto`` (the fastest compiled runtime installed,
-            :mod:`mtvideo.pose.runtimes`), ``torch``, ``openvino`` or ``onnxruntime``.
+        runtime: what runs the YOLO network: ``torch`` (the default), ``auto`` (the fastest
+            compiled runtime installed, :mod:`mtvideo.pose.runtimes`), ``openvino`` or
+            ``onnxruntime``. PyTorch stays the default until a compiled runtime is shown faster
+            here within the memory target (docs/pose.md, "Compiled runtimes").
     """
 
     backend: str = "auto"
@@ -52,7 +54,7 @@ class PoseSettings:
     imgsz: int | None = None
     poses_file: Path | None = None
     keypoint_threshold: float | None = None
-    runtime: str = "auto"
+    runtime: str = "torch"
 
     def __post_init__(self) -> None:
         from mtvideo.pose.runtimes import RUNTIME_CHOICES

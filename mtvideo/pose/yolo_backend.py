@@ -70,8 +70,8 @@ class YoloPoseEstimator(PoseEstimator):
         imgsz: inference size in pixels (long edge, rounded up by Ultralytics to its stride).
         conf: minimum person confidence.
         iou: IoU threshold of the non-maximum suppression.
-        runtime: ``auto`` (the fastest compiled runtime installed, on the CPU), ``torch``,
-            ``openvino`` or ``onnxruntime``.
+        runtime: ``torch`` (the default), ``auto`` (the fastest compiled runtime installed, on
+            the CPU), ``openvino`` or ``onnxruntime``.
     """
 
     name = "yolo"
@@ -87,7 +87,7 @@ class YoloPoseEstimator(PoseEstimator):
         imgsz: int = DEFAULT_IMGSZ,
         conf: float = DEFAULT_CONF,
         iou: float = DEFAULT_IOU,
-        runtime: str = AUTO,
+        runtime: str = TORCH,
     ) -> None:
         if imgsz < 32:
             raise InputError(f"--imgsz must be at least 32 pixels, got {imgsz}")
