@@ -9,21 +9,13 @@ from __future__ import annotations
 import json
 import shutil
 
+from cli_errors import one_error_line
 from typer.testing import CliRunner
 
 from mtvideo.cli import app
 from mtvideo.pipeline.input_checks import longest_output_name
 
 runner = CliRunner()
-
-
-def _one_error_line(result) -> str:
-    """The single non-empty stderr line, an ``error:`` line; no traceback."""
-    assert result.exception is None or isinstance(result.exception, SystemExit), result.exception
-    lines = [line for line in result.stderr.splitlines() if line.strip()]
-    assert len(lines) == 1, result.stderr
-    assert lines[0].startswith("error: ") and "Traceback" not in result.output
-    return lines[0]
 
 
 def _poses_copy(short_poses, folder):
@@ -55,7 +47,7 @@ def test_poses_from_another_video_are_refused(tmp_path, example_clip, short_pose
     out = tmp_path / "out"
     result = _process(example_clip, poses, out)
     assert result.exit_code == 2, result.output
-    line = _one_error_line(result)
+    line = one_error_line(result)
     size = meta["video"]["size_bytes"]
     assert line.startswith(f"error: {poses}: poses file was made from another video")
     assert f"street.mp4 ({size} bytes), not from campus_walk.mp4" in line and "--force" in line
@@ -72,7 +64,7 @@ def test_poses_of_a_video_of_another_size_are_refused(tmp_path, example_clip, sh
     meta = _sidecar_names(poses, "campus_walk.mp4", 1)
     result = _process(example_clip, poses, tmp_path / "out")
     assert result.exit_code == 2, result.output
-    assert f"({meta['video']['size_bytes']} bytes)" in _one_error_line(result)
+    assert f"({meta['video']['size_bytes']} bytes)" in one_error_line(result)
 
 
 def test_poses_of_a_renamed_copy_are_accepted(tmp_path, example_clip, short_poses):
@@ -95,7 +87,7 @@ def test_another_input_with_the_same_stem_is_refused(tmp_path, example_clip, sho
 
     result = _process(mkv, poses, out)
     assert result.exit_code == 2, result.output
-    line = _one_error_line(result)
+    line = one_error_line(result)
     assert str(mkv) in line and "come from another input, campus_walk.mp4" in line
     assert "--force" in line
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # nothing replaced
@@ -115,7 +107,7 @@ def test_a_name_too_long_is_refused_at_the_start(tmp_path, example_clip, short_p
     out = tmp_path / "out"
     result = _process(long, poses, out, "--force")
     assert result.exit_code == 2, result.output
-    line = _one_error_line(result)
+    line = one_error_line(result)
     assert "file name too long" in line and f"at most {fits} fit" in line
     assert not out.exists() or not list(out.iterdir())
 

@@ -6,6 +6,7 @@ after the pose stage (``max_age=abc`` as "'>=' not supported between instances o
 from __future__ import annotations
 
 import pytest
+from cli_errors import one_error_line
 from typer.testing import CliRunner
 
 from mtvideo.cli import app
@@ -14,14 +15,6 @@ from mtvideo.pipeline import process as process_module
 from mtvideo.pipeline.settings import ProcessSettings, TrackerSettings
 
 runner = CliRunner()
-
-
-def _one_error_line(result) -> str:
-    assert result.exception is None or isinstance(result.exception, SystemExit), result.exception
-    lines = [line for line in result.stderr.splitlines() if line.strip()]
-    assert len(lines) == 1, result.stderr
-    assert lines[0].startswith("error: ") and "Traceback" not in result.output
-    return lines[0]
 
 
 @pytest.fixture
@@ -52,7 +45,7 @@ def test_tracker_options_are_refused_before_the_first_frame(
     args = ["process", str(example_clip), "-o", str(out), "--tracker-option", option]
     result = runner.invoke(app, args, terminal_width=400)
     assert result.exit_code == 2, result.output
-    assert needle in _one_error_line(result)
+    assert needle in one_error_line(result)
     assert not out.exists() or not list(out.iterdir())
 
 
@@ -73,7 +66,7 @@ def test_scheduler_without_dask_is_refused(tmp_path, example_clip, no_models):
     args = ["process", str(example_clip), "-o", str(tmp_path), "--scheduler", "tcp://h:8786"]
     result = runner.invoke(app, args, terminal_width=400)
     assert result.exit_code == 2, result.output
-    assert "--scheduler is only used with --executor dask" in _one_error_line(result)
+    assert "--scheduler is only used with --executor dask" in one_error_line(result)
 
 
 def test_device_cuda_without_a_gpu_is_a_usage_error(tmp_path, example_clip, no_models, monkeypatch):
@@ -86,7 +79,7 @@ def test_device_cuda_without_a_gpu_is_a_usage_error(tmp_path, example_clip, no_m
     ):
         result = runner.invoke(app, [*command, "--device", "cuda"], terminal_width=400)
         assert result.exit_code == 2, result.output
-        assert "--device cuda: CUDA is not available here" in _one_error_line(result)
+        assert "--device cuda: CUDA is not available here" in one_error_line(result)
 
 
 def test_a_checkpoint_that_is_not_yolo_weights_is_one_line(tmp_path, example_clip):
@@ -97,6 +90,6 @@ def test_a_checkpoint_that_is_not_yolo_weights_is_one_line(tmp_path, example_cli
     args = ["process", str(example_clip), "-o", str(out), "--pose", "yolo", "--checkpoint"]
     result = runner.invoke(app, [*args, str(notes), "--end", "1"], terminal_width=400)
     assert result.exit_code == 2, result.output
-    line = _one_error_line(result)
+    line = one_error_line(result)
     assert line.startswith(f"error: {notes}: not Ultralytics YOLO weights")
     assert not out.exists() or not list(out.iterdir())

@@ -8,6 +8,7 @@ import json
 import logging
 
 import pytest
+from cli_errors import one_error_line
 from typer.testing import CliRunner
 
 from mtvideo.camera import Camera
@@ -19,15 +20,6 @@ runner = CliRunner()
 
 K = [[800.0, 0.0, 320.0], [0.0, 800.0, 240.0], [0.0, 0.0, 1.0]]
 LEVEL_R = [[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]]
-
-
-def _one_error_line(result) -> str:
-    """The single non-empty stderr line, which must be an ``error:`` line; no traceback."""
-    assert result.exception is None or isinstance(result.exception, SystemExit), result.exception
-    lines = [line for line in result.stderr.splitlines() if line.strip()]
-    assert len(lines) == 1, result.stderr
-    assert lines[0].startswith("error: ") and "Traceback" not in result.output
-    return lines[0]
 
 
 def _process(example_clip, tmp_path, *args: str):
@@ -62,7 +54,7 @@ def _process(example_clip, tmp_path, *args: str):
 def test_process_refuses_bad_options(example_clip, tmp_path, args, needle):
     result, out = _process(example_clip, tmp_path, *args)
     assert result.exit_code == 2, result.output
-    assert needle in _one_error_line(result)
+    assert needle in one_error_line(result)
     assert not out.exists() or list(out.iterdir()) == []
 
 
@@ -73,7 +65,7 @@ def test_process_device_cuda_without_gpu(example_clip, tmp_path, monkeypatch):
     monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
     result, out = _process(example_clip, tmp_path, "--device", "cuda")
     assert result.exit_code == 2, result.output  # a usage error (issue 26)
-    line = _one_error_line(result)
+    line = one_error_line(result)
     assert "--device cuda: CUDA is not available here; use --device cpu or auto" in line
     assert not out.exists() or list(out.iterdir()) == []
 
@@ -82,7 +74,7 @@ def test_batch_refuses_bad_jobs_before_discovery(example_clip, tmp_path):
     result = runner.invoke(app, ["process", str(example_clip.parent), "-o", str(tmp_path / "o"),
                                  "--jobs", "0"], terminal_width=200)  # fmt: skip
     assert result.exit_code == 2
-    assert "--jobs must be at least 1" in _one_error_line(result)
+    assert "--jobs must be at least 1" in one_error_line(result)
 
 
 def test_python_api_refuses_what_the_cli_refuses():
@@ -145,7 +137,7 @@ def test_process_refuses_a_camera_below_ground_in_one_line(example_clip, tmp_pat
                                "camera_center_world_m": [0.0, 0.0, -2.0]}))  # fmt: skip
     result, _ = _process(example_clip, tmp_path, "--camera", str(cam))
     assert result.exit_code == 2, result.output
-    line = _one_error_line(result)
+    line = one_error_line(result)
     assert str(cam) in line and "'camera_center_world_m'" in line
 
 
@@ -163,7 +155,7 @@ def test_evaluate_tracks_without_shared_frames_is_refused(tmp_path):
     tracks = _mot(tmp_path / "tracks.txt", range(200, 260))
     result = runner.invoke(app, ["evaluate-tracks", str(tracks), str(gt)], terminal_width=200)
     assert result.exit_code == 2, result.output
-    line = _one_error_line(result)
+    line = one_error_line(result)
     assert "share no frame" in line and str(tracks) in line and "HOTA" not in result.stdout
 
 
