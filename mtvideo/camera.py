@@ -251,16 +251,11 @@ class Camera:
     def project(self, xyz_world: np.ndarray, distort: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """World points (..., 3) → pixels (..., 2) and a mask of points in front of the camera."""
         cam = self.world_to_cam(xyz_world)
-        z = cam[..., 2]
-        front = z > 1e-3
-        safe = np.where(front, z, 1.0)
-        xn = cam[..., 0] / safe
-        yn = cam[..., 1] / safe
+        front = cam[..., 2] > MIN_FRONT_DEPTH_M
+        xn, yn = normalized(cam, MIN_FRONT_DEPTH_M)
         if distort and self.dist is not None and np.any(self.dist):
-            xn, yn = _distort_normalized(xn, yn, self.dist)
-        u = self.K[0, 0] * xn + self.K[0, 1] * yn + self.K[0, 2]
-        v = self.K[1, 1] * yn + self.K[1, 2]
-        return np.stack([u, v], axis=-1), front
+            xn, yn = opencv_distort(xn, yn, self.dist)
+        return to_pixels(xn, yn, self.K), front
 
     def rays_world(self, uv_undistorted: np.ndarray) -> np.ndarray:
         """Unit world rays (..., 3) through pixels (..., 2) that are already undistorted."""
@@ -292,7 +287,56 @@ class Camera:
         }
 
 
-def _distort_normalized(
+#: the camera-frame depth (metres) a point needs to count as in front of the camera
+#: (:meth:`Camera.project`)
+MIN_FRONT_DEPTH_M = 1e-3
+
+
+# -- the pinhole projection, in three steps that every projection of the package goes through:
+# camera-frame points → normalized coordinates → (optionally) distorted → pixels through K
+
+
+def normalized(
+    cam: np.ndarray, min_depth: float | None = None, two_sided: bool = False
+) -> tuple[np.ndarray, np.ndarray]:
+    """Normalized image coordinates ``x/z, y/z`` of camera-frame points (..., 3).
+
+    With ``min_depth`` a depth below it counts as ``min_depth``: points at or behind the camera
+    get finite coordinates that mean nothing (callers mask them by depth), and a clamped depth has
+    no derivative (the self-calibration's Jacobian relies on it). ``two_sided`` replaces only
+    depths within ``min_depth`` of zero, so that points behind the camera keep the mirrored
+    coordinates of the pinhole equations (the simulator's occlusion bands and pose centres use
+    them). Without ``min_depth`` the depth is used as it is.
+    """
+    cam = np.asarray(cam)
+    z = cam[..., 2]
+    if min_depth is not None:
+        z = np.where(np.abs(z) < min_depth, min_depth, z) if two_sided else np.maximum(z, min_depth)
+    return cam[..., 0] / z, cam[..., 1] / z
+
+
+def radial_distort(xn: np.ndarray, yn: np.ndarray, k1: float) -> tuple[np.ndarray, np.ndarray]:
+    """OpenCV's first radial coefficient alone, ``(1 + k1 r²)``, in NumPy: the lens the
+    self-calibration fits inside its least-squares loop, where a call into OpenCV would cost more
+    than the rest of the projection."""
+    gain = 1.0 + k1 * (xn**2 + yn**2)
+    return xn * gain, yn * gain
+
+
+def to_pixels(xn: np.ndarray, yn: np.ndarray, K: np.ndarray) -> np.ndarray:
+    """Pixels (..., 2) of normalized coordinates (...) through intrinsics ``K`` (..., 3, 3).
+
+    K's leading axes broadcast against the points' from the right, so a batch of cameras
+    (N, 3, 3) for points (N, T, P) is passed as ``K[:, None, None]``. The skew ``K[0, 1]`` is
+    applied; ``K[1, 0]`` is zero in every intrinsics matrix.
+    """
+    K = np.asarray(K)
+    u = K[..., 0, 0] * xn + K[..., 0, 1] * yn + K[..., 0, 2]
+    v = K[..., 1, 1] * yn + K[..., 1, 2]
+    return np.stack([u, v], axis=-1)
+
+
+def opencv_distort(
     xn: np.ndarray, yn: np.ndarray, dist: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """Apply OpenCV's distortion model to normalized image coordinates, through

@@ -34,8 +34,8 @@ from scipy.optimize import least_squares, minimize
 from mtvideo.calibration.geometry import rotations
 from mtvideo.calibration.linearized import person_influence
 from mtvideo.calibration.observations import ANKLES, HEAD, Observations
-from mtvideo.calibration.people_jacobian import jacobian
-from mtvideo.camera import meet_plane
+from mtvideo.calibration.people_jacobian import MIN_DEPTH_M, jacobian
+from mtvideo.camera import meet_plane, normalized, radial_distort, to_pixels
 
 #: Relative sideways spread of a person's head-to-ankle line about the true vertical (walking).
 _LEAN_SPREAD = 0.05
@@ -325,13 +325,10 @@ class _Problem:
         if self.n_face:
             offset = offset + self.face_gain[:, None] * self.face(x)[self.track]
         P[:, :2] += offset * H[:, None]
-        cam = P @ R
-        z = np.maximum(cam[:, 2], 0.05)
-        xn, yn = cam[:, 0] / z, cam[:, 1] / z
+        xn, yn = normalized(P @ R, MIN_DEPTH_M)
         if self.n_lens:
-            gain = 1.0 + self.k1(x) * (xn**2 + yn**2)
-            xn, yn = xn * gain, yn * gain
-        return np.c_[f * xn + self.cx, f * yn + self.cy]
+            xn, yn = radial_distort(xn, yn, self.k1(x))
+        return to_pixels(xn, yn, np.array([[f, 0.0, self.cx], [0.0, f, self.cy], [0.0, 0.0, 1.0]]))
 
     def residuals(self, x: np.ndarray) -> np.ndarray:
         r = (self.project(x) - self.uv) / self.sigma[:, None]

@@ -14,6 +14,11 @@ import numpy as np
 from scipy.sparse import csr_matrix
 
 from mtvideo.calibration.geometry import rotations
+from mtvideo.camera import normalized
+
+#: the depth (metres) the refinement's projection clamps at: a point the search moves behind the
+#: camera gets a large residual and no derivative through its depth, instead of a division by zero
+MIN_DEPTH_M = 0.05
 
 
 def _rotation_derivatives(pitch: float, roll: float) -> tuple[np.ndarray, np.ndarray]:
@@ -38,9 +43,9 @@ def jacobian(prob, x: np.ndarray, face_sd: float, k1_prior_sd: float) -> csr_mat
     P = np.c_[X[prob.obs_i], Y[prob.obs_i], prob.ratio * H - h]
     P[:, :2] += offset * H[:, None]
     cam = P @ R
-    free_z = cam[:, 2] > 0.05  # the projection clamps z there: no derivative through it
-    z = np.where(free_z, cam[:, 2], 0.05)
-    xn, yn = cam[:, 0] / z, cam[:, 1] / z
+    free_z = cam[:, 2] > MIN_DEPTH_M  # the projection clamps z there: no derivative through it
+    z = np.where(free_z, cam[:, 2], MIN_DEPTH_M)
+    xn, yn = normalized(cam, MIN_DEPTH_M)
     k1 = prob.k1(x)
     rr = xn**2 + yn**2
     gain = 1.0 + k1 * rr

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mtvideo.camera import rotation_world_from_cam
+from mtvideo.camera import normalized, rotation_world_from_cam, to_pixels
 from mtvideo.model.data import TrajectoryData
 
 # COCO-17 template of a 1.72 m person facing +y: (lateral x, forward y, up z) metres.
@@ -102,14 +102,12 @@ def make_toy_dataset(
         + np.concatenate([ground, np.zeros((n, T, 1))], -1)[:, :, None]
     )
     cam_pts = np.einsum("ntji,ntkj->ntki", R, pts - C[:, :, None])
-    uvw = np.einsum("nij,ntkj->ntki", K, cam_pts)
-    uv = uvw[..., :2] / uvw[..., 2:3] + rng.normal(0, noise_px, (n, T, 17, 2))
+    uv = to_pixels(*normalized(cam_pts), K[:, None, None]) + rng.normal(0, noise_px, (n, T, 17, 2))
     conf = rng.uniform(0.5, 1.0, (n, T, 17)) * (rng.random((n, T, 17)) > p_drop)
     kps = np.concatenate([uv, conf[..., None]], -1)
     # a step is valid if the person is in front of the camera and its centre is in the image
     centre = np.einsum("ntji,ntj->nti", R, pos - C)
-    c_uv = np.einsum("nij,ntj->nti", K, centre)
-    c_uv = c_uv[..., :2] / np.maximum(c_uv[..., 2:3], 1e-6)
+    c_uv = to_pixels(*normalized(centre, 1e-6), K[:, None])
     valid = (
         (centre[..., 2] > 1.5)
         & (np.abs(c_uv[..., 0] - W / 2) < W / 2)

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mtvideo.camera import normalized, to_pixels
 from mtvideo.camera import rotation_world_from_cam as camera_rotation
 
 RESOLUTIONS: tuple[tuple[int, int], ...] = (
@@ -123,8 +124,5 @@ def project(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Pixels (N, T, P, 2) and depth z (N, T, P) of world points; K (N, 3, 3)."""
     pc = world_to_cam(points, R, c)
-    z = pc[..., 2]
-    zs = np.where(np.abs(z) < 1e-6, 1e-6, z)
-    u = K[:, 0, 0, None, None] * pc[..., 0] / zs + K[:, 0, 2, None, None]
-    v = K[:, 1, 1, None, None] * pc[..., 1] / zs + K[:, 1, 2, None, None]
-    return np.stack([u, v], -1), z
+    xn, yn = normalized(pc, 1e-6, two_sided=True)  # behind the camera: the mirrored image
+    return to_pixels(xn, yn, K[:, None, None]), pc[..., 2]
