@@ -11,12 +11,15 @@ optional ``image_size`` ``[width, height]``, and either a full pose (``R_world_f
 ``camera_center_world_m`` ``[X, Y, Z]``) or a simple one (``height_m``, ``pitch_deg`` down-positive,
 ``roll_deg``). With the simple pose, and for the default camera used when no file is given, the
 world frame is camera-centred: X to the right, Y forward (along the optical axis projected on the
-ground), the camera at ``(0, 0, height_m)``.
+ground), the camera at ``(0, 0, height_m)``. The keys' shapes and ranges are declared once, in
+the file's schema (:class:`mtvideo.camera_file.CameraFile`); other keys are ignored.
+
+Every projection of the package goes through :func:`normalized`, an optional distortion
+(:func:`radial_distort`, :func:`opencv_distort`) and :func:`to_pixels`.
 """
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -30,10 +33,6 @@ from mtvideo.errors import InputError
 DEFAULT_HFOV_DEG = 60.0
 #: Height assumed without a camera file: a hand-held or head-mounted camera at eye level.
 DEFAULT_HEIGHT_M = 1.6
-
-
-_FULL_POSE_KEYS = ("R_world_from_cam", "camera_center_world_m")
-_SIMPLE_POSE_KEYS = ("height_m", "pitch_deg", "roll_deg")
 
 
 #: the :attr:`Camera.extra` keys of an estimated camera's spread (see :func:`estimate_spread`)
@@ -153,76 +152,44 @@ class Camera:
 
     @classmethod
     def from_file(cls, path: str | Path, image_size: tuple[int, int] | None = None) -> Camera:
-        """Load a camera JSON file; every problem is an :class:`InputError` naming the key."""
+        """Load a camera JSON file, checked against its schema
+        (:class:`mtvideo.camera_file.CameraFile`); every problem is an :class:`InputError`
+        naming the file and the key."""
+        from mtvideo.camera_file import read_camera_file  # pydantic: only for camera files
+
         path = Path(path)
-        if not path.is_file():
-            raise InputError("camera file not found", path)
-        try:
-            data = json.loads(path.read_text(encoding="utf-8"))
-        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-            raise InputError(f"camera file is not valid JSON ({exc})", path) from None
-        if not isinstance(data, dict):
-            raise InputError("camera file must hold a JSON object", path)
-        K = _matrix(data, "K", (3, 3), path)
-        if K[0, 0] <= 0 or K[1, 1] <= 0 or K[2, 2] != 1 or np.any(K[2, :2] != 0):
+        data = read_camera_file(path)
+        size = None if data.image_size is None else (data.image_size[0], data.image_size[1])
+        if size is not None and image_size is not None and tuple(image_size) != size:
             raise InputError(
-                "key 'K' is not an intrinsics matrix [[fx,0,cx],[0,fy,cy],[0,0,1]]", path
-            )
-        dist = None
-        if data.get("dist") is not None:
-            dist = _matrix(data, "dist", None, path).reshape(-1)
-            if dist.size not in (4, 5, 8, 12, 14):
-                raise InputError(
-                    f"key 'dist' must have 4, 5, 8, 12 or 14 numbers, got {dist.size}", path
-                )
-        size = None
-        if data.get("image_size") is not None:
-            arr = _matrix(data, "image_size", (2,), path)
-            if np.any(arr <= 0):
-                raise InputError("key 'image_size' must be [width, height] > 0", path)
-            size = (int(arr[0]), int(arr[1]))
-            if image_size is not None and tuple(image_size) != size:
-                raise InputError(
-                    f"key 'image_size' is {size[0]}x{size[1]} but the video is "
-                    f"{image_size[0]}x{image_size[1]}",
-                    path,
-                )
-        full = [k for k in _FULL_POSE_KEYS if k in data]
-        simple = [k for k in _SIMPLE_POSE_KEYS if k in data]
-        if full and simple:  # one would be silently ignored
-            raise InputError(
-                f"holds both a full pose ({' + '.join(map(repr, full))}) and a simple pose "
-                f"({' + '.join(map(repr, simple))}); keep one of them",
+                f"key 'image_size' is {size[0]}x{size[1]} but the video is "
+                f"{image_size[0]}x{image_size[1]}",
                 path,
             )
-        if full:
-            R = _matrix(data, "R_world_from_cam", (3, 3), path)
-            if not np.allclose(R @ R.T, np.eye(3), atol=1e-3) or np.linalg.det(R) < 0:
-                raise InputError("key 'R_world_from_cam' is not a rotation matrix", path)
-            C = _matrix(data, "camera_center_world_m", (3,), path)
-            if C[2] <= 0:  # the ground is Z = 0: rays from below it never meet it from above
-                raise InputError(
-                    f"key 'camera_center_world_m' puts the camera at Z = {C[2]:g} m, on or below "
-                    "the ground (world Z is up, the ground is Z = 0; Z must be > 0)",
-                    path,
-                )
-        elif "height_m" in data:
-            R, C = _simple_pose(data, path)
-        else:
-            raise InputError(
-                "missing key 'R_world_from_cam' + 'camera_center_world_m' (full pose) or "
-                "'height_m' (simple pose)",
-                path,
+        K = np.asarray(data.K, dtype=np.float64)
+        if data.R_world_from_cam is not None and data.camera_center_world_m is not None:
+            R = np.asarray(data.R_world_from_cam, dtype=np.float64)
+            C = np.asarray(data.camera_center_world_m, dtype=np.float64)
+        else:  # the schema makes sure a simple pose is complete
+            R = _rotation_level(float(data.pitch_deg or 0.0), float(data.roll_deg or 0.0))
+            C = np.array([0.0, 0.0, float(data.height_m or 0.0)])
+        spread: dict[str, float] = {}
+        if data.uncertainty is not None:  # written by ``mtvideo calibrate``: place people as
+            # the self-calibration inside ``process`` does; a measured calibration has none
+            u = data.uncertainty
+            focal = 0.5 * float(K[0, 0] + K[1, 1])
+            spread = estimate_spread(
+                u.pitch_deg_std, float(C[2]), u.height_m_std, focal, u.focal_px_std
             )
         return cls(
             K=K,
             R_world_from_cam=R,
             center_world=C,
-            dist=dist,
+            dist=None if data.dist is None else np.asarray(data.dist, dtype=np.float64),
             image_size=size,
             source=str(path),
             pose_known=True,
-            extra=_file_spread(data, K, C, path),
+            extra=spread,
         )
 
     # -- geometry ---------------------------------------------------------------------------
@@ -395,76 +362,3 @@ def meet_plane(
     ok = (rays[..., 2] < -MIN_RAY_DESCENT) & (height > 0)
     t = np.where(ok, height / np.where(ok, -rays[..., 2], 1.0), np.nan)
     return center[..., :2] + t[..., None] * rays[..., :2], ok
-
-
-def _matrix(data: dict, key: str, shape: tuple | None, path: Path) -> np.ndarray:
-    if key not in data:
-        raise InputError(f"missing key {key!r}", path)
-    try:
-        arr = np.asarray(data[key], dtype=np.float64)
-    except (TypeError, ValueError):
-        raise InputError(f"key {key!r} must hold numbers", path) from None
-    if shape is not None and arr.shape != shape:
-        want = "x".join(map(str, shape))
-        raise InputError(f"key {key!r} must have shape {want}, got {list(arr.shape)}", path)
-    if not np.all(np.isfinite(arr)):
-        raise InputError(f"key {key!r} holds non-finite numbers", path)
-    return arr
-
-
-def _file_spread(data: dict, K: np.ndarray, C: np.ndarray, path: Path) -> dict[str, float]:
-    """The spread of a camera file that ``mtvideo calibrate`` wrote (its ``uncertainty``), so
-    that the file places people as the self-calibration inside ``process`` does; nothing for a
-    file without one (a measured calibration)."""
-    block = data.get("uncertainty")
-    if block is None:
-        return {}
-    if not isinstance(block, dict):
-        raise InputError("key 'uncertainty' must be a JSON object", path)
-    std: dict[str, float | None] = {}
-    for key in ("pitch_deg_std", "height_m_std", "focal_px_std"):
-        value = block.get(key)
-        ok = value is None or (
-            isinstance(value, int | float)
-            and not isinstance(value, bool)
-            and math.isfinite(value)
-            and value >= 0
-        )
-        if not ok:
-            raise InputError(f"key 'uncertainty.{key}' must be a number >= 0, got {value!r}", path)
-        std[key] = None if value is None else float(value)
-    focal = 0.5 * float(K[0, 0] + K[1, 1])
-    return estimate_spread(
-        std["pitch_deg_std"], float(C[2]), std["height_m_std"], focal, std["focal_px_std"]
-    )
-
-
-def _simple_pose(data: dict, path: Path) -> tuple[np.ndarray, np.ndarray]:
-    """Rotation and centre of a simple pose; each of height, pitch and roll must be given (a
-    missing pitch made a level camera without a word, and distances 2.5x too long)."""
-    height = _number(data, "height_m", path)
-    if height <= 0:
-        raise InputError("key 'height_m' must be > 0", path)
-    for key in ("pitch_deg", "roll_deg"):
-        if key not in data:
-            raise InputError(
-                f"missing key '{key}': a simple pose needs 'height_m', 'pitch_deg' and "
-                f"'roll_deg' (write \"{key}\": 0 for a level camera)",
-                path,
-            )
-    pitch = _number(data, "pitch_deg", path)
-    roll = _number(data, "roll_deg", path)
-    if not -90 < pitch < 90:
-        raise InputError("key 'pitch_deg' must lie between -90 and 90", path)
-    return _rotation_level(pitch, roll), np.array([0.0, 0.0, height])
-
-
-def _number(data: dict, key: str, path: Path, default: float | None = None) -> float:
-    if key not in data:
-        if default is None:
-            raise InputError(f"missing key {key!r}", path)
-        return default
-    value = data[key]
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise InputError(f"key {key!r} must be a number, got {value!r}", path)
-    return float(value)
