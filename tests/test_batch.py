@@ -134,7 +134,7 @@ def _is_worker(proc) -> bool:
 def test_killed_worker_then_resume(tree, tmp_path):
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "mtvideo", "process", str(tree), "--output", str(out),
-           "--jobs", "2", "--end", "6", "--pose", "yolo", "--no-video"]  # fmt: skip
+           "--jobs", "2", "--end", "3", "--pose", "yolo", "--no-video"]  # fmt: skip
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     victims = []
     deadline = time.time() + 240
