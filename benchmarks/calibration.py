@@ -305,6 +305,11 @@ def _sim_case(job: tuple) -> dict:
         for key, _ in SIM_QUANTITIES:
             band = res.interval.get(key)
             row[f"in68_{key}"] = None if band is None else bool(band[0] <= truth[key] <= band[1])
+            row[f"est_{key}"] = res.estimate.get(key)
+            row[f"sd_{key}"] = res.spread.get(key)
+        row["truth"] = truth
+        row["solver_steps"] = res.extra.get("solver_steps")
+        row["solver_converged"] = res.extra.get("solver_converged")
     return row
 
 

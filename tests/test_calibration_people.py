@@ -34,9 +34,7 @@ def _errors(result, camera, width):
 @pytest.mark.parametrize(
     ("height", "pitch", "roll", "hfov", "seed"),
     [(7.0, 16.5, 3.0, 36.0, 1), (4.0, 25.0, -5.0, 70.0, 2), (10.0, 30.0, 0.0, 50.0, 3),
-     pytest.param(3.0, 12.0, 2.0, 60.0, 4, marks=pytest.mark.xfail(strict=True, reason=(
-         "since the solver's evaluations are capped (cost <= 3 s) this low camera stops in the "
-         "level-camera basin and falls back; uncapped it lands at -10.5 % FOV")))],
+     (3.0, 12.0, 2.0, 60.0, 4)],
 )  # fmt: skip
 def test_simulated_cameras_within_tolerance(height, pitch, roll, hfov, seed):
     crowd = simulated_crowd(np.random.default_rng(seed), height, pitch, roll, hfov, n_people=30)

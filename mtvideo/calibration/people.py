@@ -5,7 +5,7 @@
    on the sphere of homogeneous points (so a level camera, V at infinity, is no special case).
    With the principal point at the image centre and square pixels, V fixes the roll and
    ``f·cot(pitch)``.
-2. **Focal length** by a 1-D search: for each candidate focal the pitch follows from V, every
+2. **Focal length** by a 1-D search: for each candidate focal the best tilt, every
    person's stature relative to the camera height follows from their head and ankle rays, and
    the focal whose statures agree best (smallest robust spread) wins. This is the horizon
    constraint (equally tall people's heads and feet meet on it) without forming pairs. The
@@ -19,18 +19,20 @@
    direction of their own (``FACE_SD``): their head sits in front of the body axis the same way
    in every frame, which unmodelled turns the verticals of a crowd with a few people standing.
    Both passes fit the lens's radial distortion too (``FIT_LENS``, one coefficient with a prior
-   on a pinhole): the principal point stays at the image centre.
+   on a pinhole): the principal point stays at the image centre. Both run to convergence
+   (:mod:`mtvideo.calibration.sparse_lm`), so the answer does not depend on where a capped
+   solver happened to stop.
 """
 
 from __future__ import annotations
 
 import math
-import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy.optimize import least_squares, minimize
+from scipy.optimize import minimize
 
+from mtvideo.calibration import sparse_lm
 from mtvideo.calibration.geometry import rotations
 from mtvideo.calibration.linearized import person_influence
 from mtvideo.calibration.observations import ANKLES, HEAD, Observations
@@ -61,6 +63,10 @@ class Fit:
     #: (n_tracks, 5) each person's linearised influence on [log f, pitch, roll, log h, k1]
     #: (see :mod:`mtvideo.calibration.linearized`), or None when not asked for
     influence: np.ndarray | None = None
+    #: evaluations of each refinement pass, and whether every pass converged (a pass that
+    #: reaches ``sparse_lm.MAX_STEPS`` crawls along a valley the people do not pin down)
+    solver_steps: tuple[int, ...] = ()
+    converged: bool = True
 
     @property
     def x0(self) -> np.ndarray:
@@ -113,6 +119,19 @@ def relative_statures(
     return np.where((stature > 0) & (dist > 0) & np.isfinite(stature), stature, np.nan)
 
 
+def _row_medians(a: np.ndarray) -> np.ndarray:
+    """Median of each row's finite values (NaN for a row without any), by one sort: NumPy's
+    ``nanmedian`` loops over small rows and was half the cost of the focal search."""
+    finite = np.isfinite(a)
+    k = finite.sum(axis=1)
+    v = np.sort(np.where(finite, a, np.inf), axis=1)
+    lo, hi = np.maximum(k - 1, 0) // 2, np.maximum(k, 1) // 2
+    rows = np.arange(len(a))
+    with np.errstate(invalid="ignore"):
+        med = 0.5 * (v[rows, lo] + v[rows, hi])
+    return np.where(k > 0, med, np.nan)
+
+
 def _grid_scores(obs: Observations, image_size: tuple[int, int], focal, pitch, roll) -> np.ndarray:
     """Truncated-quadratic score of candidate cameras: heads off the vertical through the
     ankles, and statures that disagree (equally tall people; 6 % spread)."""
@@ -121,18 +140,36 @@ def _grid_scores(obs: Observations, image_size: tuple[int, int], focal, pitch, r
     vert = np.minimum(_verticality(obs, image_size, focal, R) ** 2, 9.0)
     rel = relative_statures(obs, image_size, focal, R)
     log_rel = np.log(rel)
-    with warnings.catch_warnings():  # a candidate that sees nobody standing: all NaN
-        warnings.simplefilter("ignore", RuntimeWarning)
-        med = np.nanmedian(log_rel, axis=1, keepdims=True)
+    med = _row_medians(log_rel)[:, None]
     dev = np.where(np.isfinite(log_rel), ((log_rel - med) / 0.06) ** 2, 9.0)
     return vert.mean(axis=1) + np.minimum(dev, 9.0).mean(axis=1)
+
+
+def _tilt_at_focal(
+    obs: Observations, image_size: tuple[int, int], focal: float, start: np.ndarray
+) -> tuple[float, np.ndarray]:
+    """(score, [pitch, roll]) of the best tilt at one focal length (Nelder-Mead from ``start``):
+    one point of the focal length's profile."""
+    sol = minimize(
+        lambda x: float(_grid_scores(obs, image_size, focal, x[0], x[1])[0]),
+        start,
+        method="Nelder-Mead",
+        options={
+            "xatol": 1e-3,
+            "fatol": 1e-4,
+            "initial_simplex": np.vstack([start, start + np.diag([0.03, 0.03])]),
+        },
+    )
+    return float(sol.fun), np.asarray(sol.x)
 
 
 def initial_camera(
     obs: Observations, image_size: tuple[int, int], stature_m: float
 ) -> tuple[float, float, float, float]:
-    """(focal, pitch, roll, height): the best camera of a coarse grid, refined by Nelder-Mead
-    on the same score; the height puts the median stature at the prior."""
+    """(focal, pitch, roll, height): the focal length whose best tilt scores best (a profile
+    over the grid's focal lengths, each tilt refined from the grid's best, since the grid's
+    2.5° steps of pitch are coarser than the valley of focal against pitch), then Nelder-Mead
+    on all three; the height puts the median stature at the prior."""
     w = image_size[0]
     if len(obs) > 1500:  # the score is an average: a spread sample is as good
         obs = obs.subset(np.linspace(0, len(obs) - 1, 1500).astype(int))
@@ -144,16 +181,14 @@ def initial_camera(
     focal = w / 2 / np.tan(np.radians(hfov) / 2)
     pitch = np.radians(np.arange(-10.0, 50.1, 2.5))
     roll = np.radians(np.arange(-12.0, 12.1, 2.0))
-    F, P, Rr = np.meshgrid(focal, pitch, roll, indexing="ij")
-    F, P, Rr = F.ravel(), P.ravel(), Rr.ravel()
-    scores = np.concatenate(
-        [
-            _grid_scores(grid_obs, image_size, F[i : i + 256], P[i : i + 256], Rr[i : i + 256])
-            for i in range(0, len(F), 256)
-        ]
-    )
-    best = int(np.argmin(scores))
-    start = np.array([math.log(F[best]), P[best], Rr[best]])
+    P, Rr = (a.ravel() for a in np.meshgrid(pitch, roll, indexing="ij"))
+    profile = []
+    for fk in focal:
+        scores = _grid_scores(grid_obs, image_size, np.full(len(P), fk), P, Rr)
+        best = int(np.argmin(scores))
+        profile.append(_tilt_at_focal(grid_obs, image_size, fk, np.array([P[best], Rr[best]])))
+    k = int(np.argmin([score for score, _ in profile]))
+    start = np.r_[math.log(focal[k]), profile[k][1]]
     sol = minimize(
         lambda x: float(_grid_scores(obs, image_size, math.exp(x[0]), x[1], x[2])[0]),
         start,
@@ -215,12 +250,6 @@ K1_PRIOR_SD = 0.1
 K1_MAX = 0.0
 #: The fitted lens stays monotonic out to the image corners: ``1 + 3·k1·r²`` above this there.
 _LENS_MONOTONIC = 0.25
-#: Evaluations of the first refinement (it only places the ground points for the walking motion)
-#: and of the final one: along the flat valley of focal length against distance the solver can
-#: crawl for 150 evaluations; the caps bound the cost (simulator: same calibrated cases, errors
-#: within the spread of the uncapped fit).
-_FIRST_NFEV = 20
-_FINAL_NFEV = 60
 #: Below this speed (m/s) the walking direction is unknown and no offset is modelled.
 _MIN_SPEED = 0.3
 
@@ -350,7 +379,6 @@ def refine(
     stature_m: float,
     stature_sd: float,
     motion: tuple[np.ndarray, np.ndarray] | None = None,
-    max_nfev: int | None = None,
     loss: str = "soft_l1",
     facing: bool = False,
     k1: float = 0.0,
@@ -366,19 +394,13 @@ def refine(
     start = np.r_[x0, prob.x_extra(k1)]
     lo, hi = prob.bounds(start)
     start = np.clip(start, lo + 1e-6, hi - 1e-6)  # a lens started beyond this focal's fold
-    sol = least_squares(
+    sol = sparse_lm.solve(
         prob.residuals,
+        lambda x: jacobian(prob, x, FACE_SD, K1_PRIOR_SD),
         start,
-        bounds=(lo, hi),
-        jac=lambda x: jacobian(prob, x, FACE_SD, K1_PRIOR_SD),
+        (lo, hi),
         loss=loss,
         f_scale=_FSCALE,
-        x_scale="jac",
-        method="trf",
-        tr_solver="lsmr",
-        max_nfev=max_nfev,
-        xtol=1e-6,
-        ftol=1e-6,
     )
     g, X, Y, logH = prob.unpack(sol.x)
     err = prob.project(sol.x) - prob.uv
@@ -399,6 +421,8 @@ def refine(
         rms_px=rms,
         k1=prob.k1(sol.x),
         influence=_influence(prob, sol, loss) if influence else None,
+        solver_steps=(sol.nfev,),
+        converged=sol.converged,
     )
 
 
@@ -438,18 +462,7 @@ def rescale_to_prior(fit: Fit, stature_m: float, stature_sd: float, c: float = 4
     5–8 % (simulator)."""
     dev = np.log(fit.stature) - math.log(stature_m)
     k = math.exp(-_tukey_location(dev, c * stature_sd / stature_m))
-    return Fit(
-        focal_px=fit.focal_px,
-        pitch_rad=fit.pitch_rad,
-        roll_rad=fit.roll_rad,
-        height_m=fit.height_m * k,
-        ground=fit.ground * k,
-        stature=fit.stature * k,
-        inlier=fit.inlier,
-        rms_px=fit.rms_px,
-        k1=fit.k1,
-        influence=fit.influence,
-    )
+    return replace(fit, height_m=fit.height_m * k, ground=fit.ground * k, stature=fit.stature * k)
 
 
 def fit_people(
@@ -477,7 +490,7 @@ def fit_people(
             np.full(obs.n_tracks, math.log(stature_m)),
         ]
     )
-    first = refine(obs, image_size, x0, stature_m, stature_sd, max_nfev=_FIRST_NFEV)
+    first = refine(obs, image_size, x0, stature_m, stature_sd)
     motion = walking_motion(obs, first.ground)
     fit = refine(
         obs,
@@ -486,10 +499,14 @@ def fit_people(
         stature_m,
         stature_sd,
         motion,
-        max_nfev=_FINAL_NFEV,
         loss=FINAL_LOSS,
         facing=USE_FACING,
         k1=first.k1,
         influence=True,
+    )
+    fit = replace(
+        fit,
+        solver_steps=first.solver_steps + fit.solver_steps,
+        converged=first.converged and fit.converged,
     )
     return rescale_to_prior(fit, stature_m, stature_sd), obs, motion

@@ -123,7 +123,11 @@ def self_calibrate(
     reps = _replicates(fit, width, bootstrap, rng)
     sys_h = est["height_m"] * STATURE_MEAN_SD_M / stature_m
     spread, interval = _summaries(est, reps, used.n_tracks, sys_h)
-    extra: dict = {"fit": fit}
+    extra: dict = {
+        "fit": fit,
+        "solver_steps": list(fit.solver_steps),
+        "solver_converged": fit.converged,
+    }
     if ground_distance is not None and _unknown_focal(est, spread) is None:
         # the scale from the ground, not from the statures
         est, reps, info = anchor(est, reps, size, ground_distance)

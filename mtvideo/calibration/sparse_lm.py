@@ -1,0 +1,122 @@
+"""A robust Levenberg-Marquardt run to convergence, with an exact sparse solve per step.
+
+The people refinement has about a thousand parameters (every observation's ground point), but
+each residual touches only the camera, one ground point and one person. SciPy's ``trf`` with
+its iterative ``lsmr`` step crawls along the flat valley of focal length against distance and
+needed up to 180 evaluations, so its evaluations were capped, and a capped solver stops wherever
+it is: its answer moved with noise far below the keypoints' own. Here each step solves the
+damped normal equations exactly (a sparse LU of ``JᵀWJ``: the ground points' 2×2 blocks give
+little fill-in), so the valley costs a few Gauss-Newton steps, and the loop runs until the cost
+stops falling: a converged, deterministic answer.
+
+The robust loss is handled by iteratively reweighted least squares (weights ``ρ'(z)``), whose
+fixed points are the stationary points of the robust cost; bounds are boxes, enforced by
+clipping the step and freezing a parameter held at its bound by the gradient.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import csc_matrix, csr_matrix, diags
+from scipy.sparse.linalg import splu
+
+#: Relative cost decrease below which an accepted step counts as converged.
+_FTOL = 1e-10
+#: Most evaluations per run: the simulator's well-determined cameras converge in 10–60; a run
+#: that reaches it crawls along a valley the people do not pin down (on the example clip's first
+#: 40 frames, towards a level camera that falls back), and its cost stays bounded.
+MAX_STEPS = 100
+#: Starting damping, relative to the normal matrix's diagonal.
+_LAMBDA0 = 1e-3
+
+
+@dataclass(frozen=True)
+class Solution:
+    """What ``least_squares`` reports that the callers use: ``x``, the raw residuals ``fun``,
+    ``jac`` scaled for the loss (``jacᵀ jac`` is the Gauss-Newton Hessian of the robust cost,
+    as SciPy's), and the number of steps."""
+
+    x: np.ndarray
+    fun: np.ndarray
+    jac: csr_matrix
+    nfev: int
+    converged: bool
+
+
+def _loss(f: np.ndarray, loss: str, f_scale: float) -> tuple[float, np.ndarray, np.ndarray]:
+    """(cost, ρ'(z), ρ'(z) + 2zρ''(z)) of residuals ``f``, with SciPy's scaling of the loss."""
+    if loss == "linear":
+        one = np.ones_like(f)
+        return 0.5 * float(f @ f), one, one
+    if loss == "soft_l1":
+        z = (f / f_scale) ** 2
+        s = np.sqrt(1.0 + z)
+        return float(f_scale**2 * np.sum(s - 1.0)), 1.0 / s, 1.0 / (s * s * s)
+    raise ValueError(f"unknown loss {loss!r}")
+
+
+def _step(
+    J: csr_matrix, w: np.ndarray, f: np.ndarray, lam: float, free: np.ndarray
+) -> tuple[np.ndarray, float]:
+    """The damped Gauss-Newton step over the ``free`` parameters (zeros elsewhere) and the
+    cost decrease the reweighted quadratic model predicts for it."""
+    Jf = csc_matrix(J)[:, free]
+    H = (Jf.T @ diags(w) @ Jf).tocsc()
+    g = Jf.T @ (w * f)
+    d = H.diagonal()
+    d = np.maximum(d, d.max() * 1e-12 + 1e-300)
+    delta = -splu((H + diags(lam * d)).tocsc()).solve(g)
+    step = np.zeros(J.shape[1])
+    step[free] = delta
+    predicted = -float(g @ delta) - 0.5 * float(delta @ (H @ delta))
+    return step, predicted
+
+
+def solve(
+    fun: Callable[[np.ndarray], np.ndarray],
+    jac: Callable[[np.ndarray], csr_matrix],
+    x0: np.ndarray,
+    bounds: tuple[np.ndarray, np.ndarray],
+    loss: str = "soft_l1",
+    f_scale: float = 1.0,
+    max_steps: int = MAX_STEPS,
+) -> Solution:
+    """Minimise ``Σ ρ(fun(x)²)`` from ``x0`` within the box ``bounds`` until the cost stops
+    falling (relative decrease below ``_FTOL``) or ``max_steps`` evaluations."""
+    lo, hi = bounds
+    x = np.clip(np.asarray(x0, np.float64), lo, hi)
+    f = fun(x)
+    cost, w, _ = _loss(f, loss, f_scale)
+    J = jac(x)
+    lam, nu, nfev, converged = _LAMBDA0, 2.0, 1, False
+    while nfev < max_steps:
+        grad = J.T @ (w * f)
+        held = ((x <= lo) & (grad > 0)) | ((x >= hi) & (grad < 0))
+        step, predicted = _step(J, w, f, lam, ~held)
+        trial = np.clip(x + step, lo, hi)
+        f_new = fun(trial)
+        nfev += 1
+        cost_new, w_new, _ = _loss(f_new, loss, f_scale)
+        gain = (cost - cost_new) / predicted if predicted > 0 else -1.0
+        if np.isfinite(cost_new) and cost_new <= cost and gain > 0:
+            done = cost - cost_new <= _FTOL * max(cost, 1e-300)
+            x, f, cost, w = trial, f_new, cost_new, w_new
+            J = jac(x)
+            # Nielsen's damping update: trust the model as far as it predicted the decrease
+            lam = max(lam * max(1.0 / 3.0, 1.0 - (2.0 * gain - 1.0) ** 3), 1e-12)
+            nu = 2.0
+            if done or predicted <= _FTOL * max(cost, 1e-300):
+                converged = True
+                break
+        else:
+            lam *= nu
+            nu *= 2.0
+            if lam > 1e12:  # no step lowers the cost: a minimum to machine precision
+                converged = True
+                break
+    _, _, curvature = _loss(f, loss, f_scale)
+    scaled = diags(np.sqrt(curvature)) @ J
+    return Solution(x=x, fun=f, jac=csr_matrix(scaled), nfev=nfev, converged=converged)
