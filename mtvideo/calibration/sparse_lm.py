@@ -9,9 +9,10 @@ damped normal equations exactly (a sparse LU of ``JᵀWJ``: the ground points' 2
 little fill-in), so the valley costs a few Gauss-Newton steps, and the loop runs until the cost
 stops falling: a converged, deterministic answer.
 
-The robust loss is handled by iteratively reweighted least squares (weights ``ρ'(z)``), whose
-fixed points are the stationary points of the robust cost; bounds are boxes, enforced by
-clipping the step and freezing a parameter held at its bound by the gradient.
+The robust loss enters as SciPy's does: the gradient ``Jᵀ ρ' f`` and the curvature
+``Jᵀ (ρ' + 2zρ'') J``, so the fixed points are the robust cost's stationary points; bounds are
+boxes, enforced by fixing a parameter at the bound its step would cross and solving for the
+others again.
 """
 
 from __future__ import annotations
@@ -25,9 +26,9 @@ from scipy.sparse.linalg import splu
 
 #: Relative cost decrease below which an accepted step counts as converged.
 _FTOL = 1e-10
-#: Most evaluations per run: the simulator's well-determined cameras converge in 10–60; a run
-#: that reaches it crawls along a valley the people do not pin down (on the example clip's first
-#: 40 frames, towards a level camera that falls back), and its cost stays bounded.
+#: Most evaluations per run: the simulator's cameras converge in 10–80; a run that reaches it
+#: crawls along a valley the people do not pin down (on the example clip's first 40 frames,
+#: towards a level camera that falls back), and its cost stays bounded.
 MAX_STEPS = 100
 #: Starting damping, relative to the normal matrix's diagonal.
 _LAMBDA0 = 1e-3
@@ -52,26 +53,57 @@ def _loss(f: np.ndarray, loss: str, f_scale: float) -> tuple[float, np.ndarray, 
         one = np.ones_like(f)
         return 0.5 * float(f @ f), one, one
     if loss == "soft_l1":
-        z = (f / f_scale) ** 2
-        s = np.sqrt(1.0 + z)
-        return float(f_scale**2 * np.sum(s - 1.0)), 1.0 / s, 1.0 / (s * s * s)
+        with np.errstate(over="ignore"):  # a wild trial step: infinite cost, rejected
+            z = (f / f_scale) ** 2
+            s = np.sqrt(1.0 + z)
+            return float(f_scale**2 * np.sum(s - 1.0)), 1.0 / s, 1.0 / (s * s * s)
     raise ValueError(f"unknown loss {loss!r}")
 
 
 def _step(
-    J: csr_matrix, w: np.ndarray, f: np.ndarray, lam: float, free: np.ndarray
+    H: csc_matrix, g: np.ndarray, lam: float, fixed: np.ndarray, fixed_step: np.ndarray
 ) -> tuple[np.ndarray, float]:
-    """The damped Gauss-Newton step over the ``free`` parameters (zeros elsewhere) and the
-    cost decrease the reweighted quadratic model predicts for it."""
-    Jf = csc_matrix(J)[:, free]
-    H = (Jf.T @ diags(w) @ Jf).tocsc()
-    g = Jf.T @ (w * f)
-    d = H.diagonal()
+    """The damped Gauss-Newton step of the model ``g·δ + ½ δᵀHδ`` with the ``fixed``
+    parameters moved by ``fixed_step`` (to their bounds, or not at all) and the others free;
+    and the decrease the model predicts for it."""
+    free = ~fixed
+    step = np.where(fixed, fixed_step, 0.0)
+    Hff = H[free][:, free]
+    rhs = g[free] + H[free][:, fixed] @ step[fixed]
+    d = Hff.diagonal()
     d = np.maximum(d, d.max() * 1e-12 + 1e-300)
-    delta = -splu((H + diags(lam * d)).tocsc()).solve(g)
-    step = np.zeros(J.shape[1])
-    step[free] = delta
-    predicted = -float(g @ delta) - 0.5 * float(delta @ (H @ delta))
+    step[free] = -splu((Hff + diags(lam * d)).tocsc()).solve(rhs)
+    predicted = -float(g @ step) - 0.5 * float(step @ (H @ step))
+    return step, predicted
+
+
+def _bounded_step(
+    J: csr_matrix,
+    w: np.ndarray,
+    curv: np.ndarray,
+    f: np.ndarray,
+    lam: float,
+    x: np.ndarray,
+    bounds: tuple[np.ndarray, np.ndarray],
+) -> tuple[np.ndarray, float]:
+    """A step of the gradient ``Jᵀ ρ' f`` and curvature ``Jᵀ (ρ' + 2zρ'') J`` that keeps the
+    box: a parameter the step would carry across its bound is fixed there and the others are
+    solved again (a projected Gauss-Newton step). Clipping instead bends the step off the
+    model, which then rejects every other step: the lens at its pinhole bound crawled for
+    hundreds of steps."""
+    lo, hi = bounds
+    Jc = csc_matrix(J)
+    H = (Jc.T @ diags(curv) @ Jc).tocsc()  # Triggs' correction of the loss, as SciPy's
+    g = Jc.T @ (w * f)
+    fixed = np.zeros(len(x), bool)
+    fixed_step = np.zeros(len(x))
+    for _ in range(4):
+        step, predicted = _step(H, g, lam, fixed, fixed_step)
+        above, below = ~fixed & (x + step > hi), ~fixed & (x + step < lo)
+        if not (above.any() or below.any()):
+            break
+        fixed |= above | below
+        fixed_step = np.where(above, hi - x, np.where(below, lo - x, fixed_step))
     return step, predicted
 
 
@@ -89,21 +121,19 @@ def solve(
     lo, hi = bounds
     x = np.clip(np.asarray(x0, np.float64), lo, hi)
     f = fun(x)
-    cost, w, _ = _loss(f, loss, f_scale)
+    cost, w, curv = _loss(f, loss, f_scale)
     J = jac(x)
     lam, nu, nfev, converged = _LAMBDA0, 2.0, 1, False
     while nfev < max_steps:
-        grad = J.T @ (w * f)
-        held = ((x <= lo) & (grad > 0)) | ((x >= hi) & (grad < 0))
-        step, predicted = _step(J, w, f, lam, ~held)
+        step, predicted = _bounded_step(J, w, curv, f, lam, x, (lo, hi))
         trial = np.clip(x + step, lo, hi)
         f_new = fun(trial)
         nfev += 1
-        cost_new, w_new, _ = _loss(f_new, loss, f_scale)
+        cost_new, w_new, curv_new = _loss(f_new, loss, f_scale)
         gain = (cost - cost_new) / predicted if predicted > 0 else -1.0
         if np.isfinite(cost_new) and cost_new <= cost and gain > 0:
             done = cost - cost_new <= _FTOL * max(cost, 1e-300)
-            x, f, cost, w = trial, f_new, cost_new, w_new
+            x, f, cost, w, curv = trial, f_new, cost_new, w_new, curv_new
             J = jac(x)
             # Nielsen's damping update: trust the model as far as it predicted the decrease
             lam = max(lam * max(1.0 / 3.0, 1.0 - (2.0 * gain - 1.0) ** 3), 1e-12)
@@ -117,6 +147,5 @@ def solve(
             if lam > 1e12:  # no step lowers the cost: a minimum to machine precision
                 converged = True
                 break
-    _, _, curvature = _loss(f, loss, f_scale)
-    scaled = diags(np.sqrt(curvature)) @ J
+    scaled = diags(np.sqrt(curv)) @ J
     return Solution(x=x, fun=f, jac=csr_matrix(scaled), nfev=nfev, converged=converged)
