@@ -467,7 +467,13 @@ def main() -> None:
     ap.add_argument("--eth-ucy", type=Path, default=ROOT.parent / "shared" / "data" / "eth_ucy")
     ap.add_argument("--jsonl", type=Path, help="--sim: write the per-camera rows here")
     ap.add_argument("--table", type=Path, help="print the --sim table from a --jsonl file")
+    ap.add_argument("--fit-intervals", type=Path, help="refit INTERVAL_WIDENING on --jsonl rows")
     args = ap.parse_args()
+    if args.fit_intervals:
+        from calibration_intervals import fit_intervals
+
+        fit_intervals([json.loads(line) for line in args.fit_intervals.read_text().splitlines()])
+        return
     if args.table:
         sim_table([json.loads(line) for line in args.table.read_text().splitlines() if line])
         return

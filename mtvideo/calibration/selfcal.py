@@ -50,10 +50,18 @@ MIN_CONVERGENCE_DEG = 3.0
 #: of the fit is bounded, whatever the clip's length.
 MAX_FIT_OBSERVATIONS = 500
 #: Widening of each quantity's linearised spread so that its 68 % interval holds the truth 68 %
-#: of the time on the simulator (24 cameras of ``benchmarks/calibration.py``, seed 0: the 68th
-#: percentile of |error| / spread after the few-people correction): the bootstrap sees the
-#: people's scatter, not the model's own errors (lean, gait, lens), which weigh most on the roll.
-INTERVAL_WIDENING = {"height_m": 1.25, "pitch_deg": 1.4, "roll_deg": 1.75}
+#: of the time on the simulator: the bootstrap sees the people's scatter, not the errors they
+#: all share (lean, gait, lens, the body model). FOV (and focal), height and pitch: fitted on
+#: 100 cameras of ``benchmarks/calibration.py --sim 100 --level 0 --seed 1`` (85 calibrated),
+#: the 68th percentile of |error| / spread (``--fit-intervals``); seed 0 is the check. The roll's
+#: is older (24 cameras of the synthetic-walk table, seed 0) and was not refitted.
+INTERVAL_WIDENING = {
+    "hfov_deg": 1.28,
+    "focal_px": 1.28,
+    "height_m": 1.05,
+    "pitch_deg": 1.14,
+    "roll_deg": 1.75,
+}
 #: The error the model leaves even on the largest crowds, as (absolute, relative) standard
 #: deviations: about the median errors of the 40-person crowds of the same simulator run. Five
 #: people can agree by chance, and their spread alone then claims a tenth of a degree.
