@@ -138,7 +138,15 @@ def clip(poses: Path, bootstrap: int) -> None:
     from mtvideo.pose.jsonio import read_poses
 
     frames = [(f.time_s, f.people) for f in read_poses(poses)]
-    for label, sample in (("all 150 frames", frames), ("every 2nd frame (75)", frames[::2])):
+    cuts = (
+        ("all 150 frames", frames),
+        ("every 2nd frame (75)", frames[::2]),
+        ("frames 0-74", frames[:75]),
+        ("frames 75-149", frames[75:150]),
+        ("frames 0-11 (short clip)", frames[:12]),
+        ("frames 0-29 (short clip)", frames[:30]),
+    )
+    for label, sample in cuts:
         t0 = time.perf_counter()
         res = self_calibrate(sample, (768, 576), bootstrap=bootstrap)
         cam = Camera.from_file(ROOT / "examples" / "campus_walk.camera.json")
@@ -146,6 +154,8 @@ def clip(poses: Path, bootstrap: int) -> None:
         fov = hfov_from_focal(cam.K[0, 0], 768)
         d = res.describe()
         print(f"{label}: ok={res.ok} ({res.reason}) in {time.perf_counter() - t0:.1f} s")
+        if not res.estimate:
+            continue
         print(f"  truth    hfov {fov:.2f}°  height {h:.3f} m  pitch {p:.2f}°  roll {r:.2f}°")
         est = res.estimate
         fov_e = est.get("hfov_deg")
@@ -161,6 +171,10 @@ def clip(poses: Path, bootstrap: int) -> None:
                 f"height {100 * (est['height_m'] / h - 1):+.1f} %  "
                 f"pitch {est['pitch_deg'] - p:+.2f}°  roll {est['roll_deg'] - r:+.2f}°"
             )
+            truth = {"hfov_deg": fov, "height_m": h, "pitch_deg": p}
+            inside = {k: (b := res.interval.get(k)) is not None and b[0] <= v <= b[1]
+                      for k, v in truth.items()}  # fmt: skip
+            print(f"  truth inside its 68 % interval: {inside}")
 
 
 def timing(poses: Path | None, seed: int) -> None:

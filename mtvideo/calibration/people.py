@@ -199,7 +199,10 @@ def initial_camera(
             "initial_simplex": np.vstack([start, start + np.diag([0.1, 0.03, 0.03])]),
         },
     )
-    f, pitch0, roll0 = math.exp(sol.x[0]), float(sol.x[1]), float(sol.x[2])
+    # within the searched fields of view: beyond them the people do not determine the focal
+    # length, and a camera far outside (a 5° lens) would put every person out of reach
+    f = float(np.clip(math.exp(sol.x[0]), focal.min(), focal.max()))
+    pitch0, roll0 = float(sol.x[1]), float(sol.x[2])
     rel = relative_statures(obs, image_size, np.array([f]), rotations(pitch0, roll0)[None])[0]
     height = stature_m / float(np.nanmedian(rel)) if np.isfinite(rel).any() else 3.0
     return f, pitch0, roll0, height
