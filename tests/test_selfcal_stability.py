@@ -37,3 +37,19 @@ def test_a_thousandth_of_a_pixel_moves_the_camera_by_a_tiny_fraction_of_its_inte
         for key in KEYS:
             shift = abs(res.estimate[key] - base.estimate[key]) / base.spread[key]
             assert shift < 0.01, (seed, key, shift)
+
+
+def test_the_fit_converges_on_real_walkers_behind_a_pinhole(shared_data):
+    """Cameras 2, 11 and 13 of ``benchmarks/calibration.py --sim 100 --level 0 --seed 1`` (ETH/UCY
+    walkers, pinholes): their lens sits at its pinhole bound, where a clipped step made every
+    other step rejected and both passes ran into the evaluation limit; a step that fixes the
+    lens at its bound converges."""
+    from mtvideo.synth.crowd import draw_cameras, real_crowd
+
+    cams = draw_cameras(np.random.default_rng(1), 100, (5, 40), False, 0.5)
+    for index in (2, 11, 13):
+        crowd = real_crowd(
+            np.random.default_rng([1, index]), cams[index], str(shared_data / "eth_ucy")
+        )
+        res = self_calibrate(crowd.frames, crowd.image_size, bootstrap=0)
+        assert res.extra["solver_converged"], (index, res.extra["solver_steps"])
