@@ -9,6 +9,7 @@ docs/calibration.md.
     python benchmarks/calibration.py --timing [--poses FILE]    # CPU seconds, 40 / 600 frames
     python benchmarks/calibration.py ... --no-facing            # ablation: no per-person facing
     python benchmarks/calibration.py ... --no-lens              # ablation: a pinhole fit
+    python benchmarks/calibration.py ... --k1-prior-sd 0.05     # ablation: the lens prior
     python benchmarks/calibration.py --sim 200 [--people 5-40] [--level 20] [--workers 2]
                                                                 # the generalization test
 
@@ -295,7 +296,8 @@ def _sim_case(job: tuple) -> dict:
     self-calibrate, score against the truth. Module level so that a process pool can run it."""
     from mtvideo.synth.crowd import real_crowd
 
-    index, seed, cam, eth_ucy, bootstrap, redraw = job
+    index, seed, cam, eth_ucy, bootstrap, redraw, settings = job
+    apply_settings(settings)
     rng = np.random.default_rng([seed, index])
     redraws = 0
     crowd = real_crowd(rng, cam, eth_ucy)
@@ -339,7 +341,8 @@ def sim_rows(args: argparse.Namespace) -> list[dict]:
                         args.lens_fraction, level=args.level)  # fmt: skip
     jobs = [
         (i, args.seed, c, str(args.eth_ucy), args.bootstrap,
-         _redraw_level if i >= args.sim else functools.partial(_redraw_tilted, args.lens_fraction))
+         _redraw_level if i >= args.sim else functools.partial(_redraw_tilted, args.lens_fraction),
+         fit_settings(args))
         for i, c in enumerate(cams)
     ]  # fmt: skip
     # the level cameras spread among the tilted ones, so that a run cut short holds both kinds
@@ -366,8 +369,29 @@ def sim_rows(args: argparse.Namespace) -> list[dict]:
         out.close()
     print(f"\n{len(rows)} cameras in {time.perf_counter() - t0:.0f} s wall, "
           f"{sum(r['cpu_s'] for r in rows):.0f} s of self-calibration CPU "
-          f"({args.workers} workers, bootstrap {args.bootstrap})")  # fmt: skip
+          f"({args.workers} workers, bootstrap {args.bootstrap}; "
+          f"{fit_settings(args)})")  # fmt: skip
     return rows
+
+
+def fit_settings(args: argparse.Namespace) -> dict:
+    """The ablations' settings of :mod:`mtvideo.calibration.people`, passed to every worker
+    process with its job (a pool need not fork the parent's module state)."""
+    from mtvideo.calibration import people
+
+    return {
+        "USE_FACING": not args.no_facing,
+        "FIT_LENS": not args.no_lens,
+        "K1_PRIOR_SD": people.K1_PRIOR_SD if args.k1_prior_sd is None else args.k1_prior_sd,
+    }
+
+
+def apply_settings(settings: dict) -> None:
+    """Set :func:`fit_settings`' values in this process."""
+    from mtvideo.calibration import people
+
+    for name, value in settings.items():
+        setattr(people, name, value)
 
 
 def _redraw_level(rng: np.random.Generator, cam):
@@ -466,6 +490,8 @@ def main() -> None:
     ap.add_argument(
         "--no-lens", action="store_true", help="ablation: fit a pinhole (no lens distortion)"
     )
+    ap.add_argument("--k1-prior-sd", type=float,
+                    help="ablation: the lens prior's spread (people.K1_PRIOR_SD)")  # fmt: skip
     ap.add_argument(
         "--no-facing",
         action="store_true",
@@ -491,6 +517,9 @@ def main() -> None:
     if args.table:
         sim_table([json.loads(line) for line in args.table.read_text().splitlines() if line])
         return
+    if args.k1_prior_sd is not None and not args.k1_prior_sd > 0.0:
+        ap.error(f"--k1-prior-sd {args.k1_prior_sd}: expected a spread > 0")
+    apply_settings(fit_settings(args))
     if args.sim:
         if not 0.0 <= args.lens_fraction <= 1.0:
             ap.error(f"--lens-fraction {args.lens_fraction}: expected a share in [0, 1]")
@@ -498,14 +527,6 @@ def main() -> None:
             ap.error(f"--eth-ucy {args.eth_ucy}: no ETH/UCY scene files there")
         sim_table(sim_rows(args))
         return
-    if args.no_facing:
-        from mtvideo.calibration import people
-
-        people.USE_FACING = False
-    if args.no_lens:
-        from mtvideo.calibration import people
-
-        people.FIT_LENS = False
     if args.timing:
         timing(args.poses, args.seed)
     elif args.ratios:
