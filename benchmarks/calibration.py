@@ -10,6 +10,7 @@ docs/calibration.md.
     python benchmarks/calibration.py ... --no-facing            # ablation: no per-person facing
     python benchmarks/calibration.py ... --no-lens              # ablation: a pinhole fit
     python benchmarks/calibration.py ... --k1-prior-sd 0.05     # ablation: the lens prior
+    python benchmarks/calibration.py ... --lens-bic             # the lens only where it pays
     python benchmarks/calibration.py --sim 200 [--people 5-40] [--level 20] [--workers 2]
                                                                 # the generalization test
 
@@ -323,6 +324,7 @@ def _sim_case(job: tuple) -> dict:
             row[f"in68_{key}"] = None if band is None else bool(band[0] <= truth[key] <= band[1])
             row[f"est_{key}"] = res.estimate.get(key)
             row[f"sd_{key}"] = res.spread.get(key)
+        row["est_k1"] = res.estimate.get("k1")
         row["truth"] = truth
         row["solver_steps"] = res.extra.get("solver_steps")
         row["solver_converged"] = res.extra.get("solver_converged")
@@ -383,6 +385,7 @@ def fit_settings(args: argparse.Namespace) -> dict:
         "USE_FACING": not args.no_facing,
         "FIT_LENS": not args.no_lens,
         "K1_PRIOR_SD": people.K1_PRIOR_SD if args.k1_prior_sd is None else args.k1_prior_sd,
+        "LENS_BIC": args.lens_bic or people.LENS_BIC,
     }
 
 
@@ -490,6 +493,8 @@ def main() -> None:
     ap.add_argument(
         "--no-lens", action="store_true", help="ablation: fit a pinhole (no lens distortion)"
     )
+    ap.add_argument("--lens-bic", action="store_true",
+                    help="the lens only where BIC prefers it (people.LENS_BIC)")  # fmt: skip
     ap.add_argument("--k1-prior-sd", type=float,
                     help="ablation: the lens prior's spread (people.K1_PRIOR_SD)")  # fmt: skip
     ap.add_argument(

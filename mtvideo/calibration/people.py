@@ -67,6 +67,9 @@ class Fit:
     #: reaches ``sparse_lm.MAX_STEPS`` crawls along a valley the people do not pin down)
     solver_steps: tuple[int, ...] = ()
     converged: bool = True
+    #: the final pass's robust cost and its number of image residuals (two per point)
+    cost: float = math.nan
+    n_residuals: int = 0
 
     @property
     def x0(self) -> np.ndarray:
@@ -248,6 +251,9 @@ FACE_SD = PART_OFFSETS[0][0]
 #: ordinary lenses (wide surveillance lenses reach ``k1`` −0.3).
 FIT_LENS = True
 K1_PRIOR_SD = 0.1
+#: Whether the lens is kept only where it pays for itself: the final pass is fitted again as a
+#: pinhole, and the lens kept when BIC prefers it (:func:`lens_pays`).
+LENS_BIC = False
 #: Largest k1 fitted: ordinary lenses are barrel (k1 < 0) or nearly pinhole; what a positive k1
 #: would absorb on the simulator's pinholes is model error, not a lens.
 K1_MAX = 0.0
@@ -294,6 +300,7 @@ class _Problem:
         heading: np.ndarray | None = None,
         speed: np.ndarray | None = None,
         facing: bool = False,
+        lens: bool = False,
     ) -> None:
         self.n, self.t = len(obs), obs.n_tracks
         self.n_face = 2 * self.t if facing else 0
@@ -314,7 +321,7 @@ class _Problem:
         # a person who stands faces a way of their own: the standing offsets (``a``) along an
         # unknown direction, one per person (``facing``)
         self.face_gain = offsets[self.part, 0] / offsets[HEAD, 0] * (sp <= 0)
-        self.n_lens = 1 if FIT_LENS else 0
+        self.n_lens = 1 if lens else 0
         # normalised radius² of the image corner at focal f is r2_corner_px / f²
         self.r2_corner_px = self.cx**2 + self.cy**2
 
@@ -327,7 +334,7 @@ class _Problem:
         return 4 + 2 * self.n + self.t + self.n_face
 
     def k1(self, x: np.ndarray) -> float:
-        """The lens's radial distortion (0 without ``FIT_LENS``)."""
+        """The lens's radial distortion (0 without a lens)."""
         return float(x[self._lens_col]) if self.n_lens else 0.0
 
     def bounds(self, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -386,14 +393,17 @@ def refine(
     facing: bool = False,
     k1: float = 0.0,
     influence: bool = False,
+    lens: bool | None = None,
 ) -> Fit:
     """Robust bundle adjustment of the camera, ground points and statures (see the module);
     ``motion`` (heading, speed) of each observation adds the walking offsets of the parts,
     ``facing`` a standing head offset of each person (for the observations without motion);
     ``k1`` starts the lens; ``influence`` adds each person's linearised influence on the camera
-    (:func:`mtvideo.calibration.linearized.person_influence`)."""
+    (:func:`mtvideo.calibration.linearized.person_influence`); ``lens`` fits the lens (default
+    ``FIT_LENS``)."""
     heading, speed = motion if motion is not None else (None, None)
-    prob = _Problem(obs, image_size, stature_m, stature_sd, heading, speed, facing)
+    lens = FIT_LENS if lens is None else lens
+    prob = _Problem(obs, image_size, stature_m, stature_sd, heading, speed, facing, lens)
     start = np.r_[x0, prob.x_extra(k1)]
     lo, hi = prob.bounds(start)
     start = np.clip(start, lo + 1e-6, hi - 1e-6)  # a lens started beyond this focal's fold
@@ -426,7 +436,19 @@ def refine(
         influence=_influence(prob, sol, loss) if influence else None,
         solver_steps=(sol.nfev,),
         converged=sol.converged,
+        cost=sol.cost,
+        n_residuals=prob.uv.size,
     )
+
+
+def lens_pays(lens: Fit, pinhole: Fit) -> bool:
+    """Whether the lens's one parameter pays for itself by BIC with the residuals' scale
+    unknown: ``n·ln(cost_pinhole / cost_lens) > ln n``, the robust costs standing in for the
+    sums of squares (model error, not the keypoints' noise, sets their scale)."""
+    n = lens.n_residuals
+    if not (n > 1 and lens.cost > 0 and pinhole.cost > 0):
+        return False
+    return n * math.log(pinhole.cost / lens.cost) > math.log(n)
 
 
 def _influence(prob: _Problem, sol, loss: str) -> np.ndarray:
@@ -507,9 +529,11 @@ def fit_people(
         k1=first.k1,
         influence=True,
     )
-    fit = replace(
-        fit,
-        solver_steps=first.solver_steps + fit.solver_steps,
-        converged=first.converged and fit.converged,
-    )
+    steps, converged = first.solver_steps + fit.solver_steps, first.converged and fit.converged
+    if FIT_LENS and LENS_BIC:
+        pinhole = refine(obs, image_size, first.x0, stature_m, stature_sd, motion,
+                         FINAL_LOSS, USE_FACING, influence=True, lens=False)  # fmt: skip
+        steps, converged = steps + pinhole.solver_steps, converged and pinhole.converged
+        fit = fit if lens_pays(fit, pinhole) else pinhole
+    fit = replace(fit, solver_steps=steps, converged=converged)
     return rescale_to_prior(fit, stature_m, stature_sd), obs, motion

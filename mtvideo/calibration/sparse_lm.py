@@ -17,6 +17,7 @@ others again.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -38,13 +39,14 @@ _LAMBDA0 = 1e-3
 class Solution:
     """What ``least_squares`` reports that the callers use: ``x``, the raw residuals ``fun``,
     ``jac`` scaled for the loss (``jacᵀ jac`` is the Gauss-Newton Hessian of the robust cost,
-    as SciPy's), and the number of steps."""
+    as SciPy's), the number of steps, and the robust cost at ``x`` (for comparing models)."""
 
     x: np.ndarray
     fun: np.ndarray
     jac: csr_matrix
     nfev: int
     converged: bool
+    cost: float = math.nan
 
 
 def _loss(f: np.ndarray, loss: str, f_scale: float) -> tuple[float, np.ndarray, np.ndarray]:
@@ -148,4 +150,4 @@ def solve(
                 converged = True
                 break
     scaled = diags(np.sqrt(curv)) @ J
-    return Solution(x=x, fun=f, jac=csr_matrix(scaled), nfev=nfev, converged=converged)
+    return Solution(x=x, fun=f, jac=csr_matrix(scaled), nfev=nfev, converged=converged, cost=cost)
