@@ -1,15 +1,18 @@
-"""The people-based fit: vertical vanishing point, equal-stature search, robust refinement.
+"""The people-based fit: a scored search for the initial camera, then robust refinement.
 
-1. **Vertical vanishing point** V: the head-to-ankle lines of upright people meet there. RANSAC
-   over pairs of lines (truncated-quadratic score), then a robust least-squares refinement of V
-   on the sphere of homogeneous points (so a level camera, V at infinity, is no special case).
-   With the principal point at the image centre and square pixels, V fixes the roll and
-   ``f·cot(pitch)``.
-2. **Focal length** by a 1-D search: for each candidate focal the best tilt, every
-   person's stature relative to the camera height follows from their head and ankle rays, and
-   the focal whose statures agree best (smallest robust spread) wins. This is the horizon
-   constraint (equally tall people's heads and feet meet on it) without forming pairs. The
-   camera height is the stature prior over the median relative stature.
+1. **Score** of a candidate camera (focal length, pitch, roll; principal point at the image
+   centre, square pixels): every upright person's head should lie on the line from their
+   ankles to the camera's vertical vanishing point (sideways offset over a walking body's lean,
+   ``_LEAN_SPREAD``), and equally tall people should come out equally tall (each person's
+   stature relative to the camera height follows from their head and ankle rays; 6 % spread).
+   Both terms are truncated quadratics, so sitting people and bad keypoints count at most a
+   fixed amount. This is the horizon constraint (equally tall people's heads and feet meet on
+   it) without forming pairs, and a level camera (vanishing point at infinity) is no special
+   case.
+2. **Initial camera** by a profile over the focal length: for each of 18 fields of view across
+   ``_HFOV_SEARCH``, the best pitch and roll of a grid (2.5° and 2° steps) refined by
+   Nelder-Mead; the best focal's camera then Nelder-Mead on all three, the focal kept within the
+   searched range. The camera height puts the median relative stature at the stature prior.
 3. **Refinement**: all head, shoulder, hip and ankle points of all observations reprojected,
    with the focal, pitch, roll and height, every observation's ground point and every person's
    stature free, the statures tied to the prior (1.70 ± 0.09 m), residuals in units of each
@@ -19,9 +22,10 @@
    direction of their own (``FACE_SD``): their head sits in front of the body axis the same way
    in every frame, which unmodelled turns the verticals of a crowd with a few people standing.
    Both passes fit the lens's radial distortion too (``FIT_LENS``, one coefficient with a prior
-   on a pinhole): the principal point stays at the image centre. Both run to convergence
-   (:mod:`mtvideo.calibration.sparse_lm`), so the answer does not depend on where a capped
-   solver happened to stop.
+   on a pinhole; with ``LENS_BIC`` the final pass is refitted as a pinhole and the lens kept
+   only where BIC prefers it): the principal point stays at the image centre. Both run to
+   convergence (:mod:`mtvideo.calibration.sparse_lm`), so the answer does not depend on where a
+   capped solver happened to stop.
 """
 
 from __future__ import annotations
