@@ -304,7 +304,7 @@ class _Problem:
         heading: np.ndarray | None = None,
         speed: np.ndarray | None = None,
         facing: bool = False,
-        lens: bool = False,
+        lens: bool | None = None,
     ) -> None:
         self.n, self.t = len(obs), obs.n_tracks
         self.n_face = 2 * self.t if facing else 0
@@ -325,7 +325,7 @@ class _Problem:
         # a person who stands faces a way of their own: the standing offsets (``a``) along an
         # unknown direction, one per person (``facing``)
         self.face_gain = offsets[self.part, 0] / offsets[HEAD, 0] * (sp <= 0)
-        self.n_lens = 1 if lens else 0
+        self.n_lens = 1 if (FIT_LENS if lens is None else lens) else 0
         # normalised radius² of the image corner at focal f is r2_corner_px / f²
         self.r2_corner_px = self.cx**2 + self.cy**2
 
@@ -406,7 +406,6 @@ def refine(
     (:func:`mtvideo.calibration.linearized.person_influence`); ``lens`` fits the lens (default
     ``FIT_LENS``)."""
     heading, speed = motion if motion is not None else (None, None)
-    lens = FIT_LENS if lens is None else lens
     prob = _Problem(obs, image_size, stature_m, stature_sd, heading, speed, facing, lens)
     start = np.r_[x0, prob.x_extra(k1)]
     lo, hi = prob.bounds(start)
