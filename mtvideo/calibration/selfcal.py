@@ -96,7 +96,7 @@ def self_calibrate(
         stature_m: mean stature of the people (the prior; ``stature_sd_m`` its per-person spread).
         fps: unused by the fit (times come with the frames); accepted for the pipeline's call.
         bootstrap: replicates of the linearised bootstrap over people (0: no uncertainty).
-        seed: random seed of RANSAC and the bootstrap (same input, same result).
+        seed: random seed of the bootstrap (the fit is deterministic: same input, same result).
         min_people: fewest distinct people to accept.
         ground_distance: two ground points and their distance: the scale of the camera
             instead of the stature prior (:mod:`mtvideo.calibration.ground_distance`).
