@@ -199,3 +199,36 @@ def test_runs_with_no_network(example_clip, tmp_path):
     assert people >= 0
     # quiet: not even the first-run settings notice
     assert "Ultralytics" not in proc.stdout and "Ultralytics" not in proc.stderr
+
+
+def test_cpu_run_does_not_import_torchvision(example_clip, yolo, frame100):
+    """Ultralytics' CPU warm-up only imports torchvision (seconds of start-up); mtvideo skips it,
+    and Ultralytics' own NMS then finds frame 100's people exactly as torchvision's does (which
+    Ultralytics uses whenever torchvision is imported, as it is here before the second call)."""
+    script = textwrap.dedent(
+        f"""
+        import sys
+        from mtvideo.pose.yolo_backend import YoloPoseEstimator
+        from mtvideo.video import open_video
+        with open_video({str(example_clip)!r}) as reader:
+            image = next(f.image for f in reader if f.index == 100)
+        people = YoloPoseEstimator(device="cpu", runtime="torch")(image)
+        print("torchvision" in sys.modules)
+        for p in people:
+            print(" ".join(repr(float(v)) for v in [*p.bbox, *p.keypoints.ravel(), p.score]))
+        """
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=300, check=False
+    )
+    assert proc.returncode == 0, proc.stderr
+    first, *rows = proc.stdout.split("\n")
+    assert first == "False", "torchvision was imported"
+    found = np.array([[float(v) for v in row.split()] for row in rows if row])
+    import torchvision  # noqa: F401  (Ultralytics' NMS is torchvision's from now on)
+
+    expected = np.array(
+        [[*p.bbox, *p.keypoints.ravel(), p.score] for p in yolo(frame100)], dtype=np.float64
+    )
+    assert found.shape == expected.shape
+    np.testing.assert_array_equal(found.astype(np.float32), expected.astype(np.float32))

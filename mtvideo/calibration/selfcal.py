@@ -15,7 +15,9 @@ import math
 from collections.abc import Iterable
 
 import numpy as np
-from scipy.stats import t as student_t
+
+# the Student t quantile of scipy.stats' t.ppf, without importing scipy.stats (0.7-1 s at start)
+from scipy.special import stdtrit
 
 from mtvideo.calibration import people
 from mtvideo.calibration.ground_distance import GroundDistance, anchor
@@ -240,7 +242,7 @@ def _summaries(
     spread: dict[str, float | None] = {}
     interval: dict[str, list[float] | None] = {}
     n = max(n_people, 2)
-    few = float(student_t.ppf(0.84, n - 1)) * math.sqrt(n / (n - 1))
+    few = float(stdtrit(n - 1, 0.84)) * math.sqrt(n / (n - 1))
     for k in QUANTITIES:
         if len(reps) < 5:
             spread[k], interval[k] = None, None

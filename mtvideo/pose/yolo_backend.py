@@ -60,6 +60,21 @@ def import_ultralytics() -> ModuleType:
 WEIGHTS_SUFFIXES = (".pt", ".torchscript", ".onnx")
 
 
+def skip_cpu_warmup(model: Any) -> None:
+    """Mark Ultralytics' warm-up done before the first frame of ``model`` on the CPU.
+
+    On the CPU its warm-up of PyTorch, OpenVINO and ONNX models runs no forward pass: it only
+    imports torchvision (3-5 s of start-up here, torch._dynamo with it) so that the NMS uses
+    torchvision's kernel. Without it Ultralytics runs its own NMS, written to keep the same boxes
+    in the same order (checked on the example clip: identical people, docs/pose.md).
+    """
+
+    def warmed_up(predictor: Any) -> None:
+        predictor.done_warmup = True
+
+    model.add_callback("on_predict_start", warmed_up)
+
+
 class YoloPoseEstimator(PoseEstimator):
     """Ultralytics YOLO pose (17 COCO keypoints, same order as OpenPifpaf).
 
@@ -125,6 +140,8 @@ class YoloPoseEstimator(PoseEstimator):
                 f"these YOLO weights predict {kpt_shape[0]} keypoints, not the 17 COCO ones",
                 self.weights,
             )
+        if self.device.type == "cpu":
+            skip_cpu_warmup(self._model)
         self._runtime = self._choose_runtime(runtime)
         #: compiled models by input shape (height, width), and the cache folder of each
         self._compiled: dict[tuple[int, int], Any] = {}
@@ -172,6 +189,7 @@ class YoloPoseEstimator(PoseEstimator):
             except Exception as exc:  # export and runtimes raise many types
                 self._fall_back(f"{type(exc).__name__}: {exc}".splitlines()[0])
                 return None
+            skip_cpu_warmup(model)  # compiled runtimes run on the CPU
             self._compiled[shape] = model
             self._compiled_paths[shape] = str(folder)
         return self._compiled[shape]
