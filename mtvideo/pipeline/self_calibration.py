@@ -12,9 +12,11 @@ from __future__ import annotations
 import logging
 import math
 import time
+from collections.abc import Iterator
 from typing import Any
 
 from mtvideo.camera import Camera, estimate_spread
+from mtvideo.pipeline.background import ReadAhead
 from mtvideo.pipeline.pose_sources import PoseSource
 from mtvideo.pipeline.settings import ProcessSettings
 from mtvideo.pose.types import Person
@@ -23,9 +25,17 @@ from mtvideo.video.frame import Frame
 
 log = logging.getLogger(__name__)
 
+#: decoded frames (and sampled frames' people) each thread of the calibration pass holds ready
+DECODE_AHEAD = 2
+
 #: frames whose people the calibration sees (more adds little once a few hundred upright
 #: observations are in, and each costs a pose-network call up front)
 SAMPLE_FRAMES = 100
+
+
+def import_calibration() -> None:
+    """Import the fit's modules (SciPy's solvers among them, about a second)."""
+    import mtvideo.calibration.selfcal  # noqa: F401
 
 
 class CachedPoses:
@@ -48,19 +58,32 @@ class CachedPoses:
 
 
 def sample_people(
-    reader: VideoReader, source: PoseSource, take, total: int
+    reader: VideoReader, source: PoseSource, take, total: int, meanwhile=None
 ) -> dict[int, tuple[float, list[Person]]]:
-    """People of every k-th analysed frame (``take(time_s)`` says which frames are analysed)."""
+    """People of every k-th analysed frame (``take(time_s)`` says which frames are analysed).
+
+    Decode and the pose network run in threads of their own, as in the main pass, so the next
+    frame decodes while the network runs, and ``meanwhile()`` (the fit's imports) runs on this
+    thread while the network, which releases the GIL, works through the frames.
+    """
     step = max(1, math.ceil(total / SAMPLE_FRAMES))
-    out: dict[int, tuple[float, list[Person]]] = {}
-    analysed = 0
-    for frame in reader:
-        if not take(frame.time_s):
-            continue
-        if analysed % step == 0:
-            out[frame.index] = (frame.time_s, source(frame))
-        analysed += 1
-    return out
+
+    def sampled(frames) -> Iterator[tuple[int, float, list[Person]]]:
+        analysed = 0
+        for frame in frames:
+            if not take(frame.time_s):
+                continue
+            if analysed % step == 0:
+                yield frame.index, frame.time_s, source(frame)
+            analysed += 1
+
+    with (
+        ReadAhead(reader, DECODE_AHEAD, "calibration-decode") as frames,
+        ReadAhead(sampled(frames), DECODE_AHEAD, "calibration-pose") as people,
+    ):
+        if meanwhile is not None:
+            meanwhile()
+        return {index: (time_s, found) for index, time_s, found in people}
 
 
 def calibrated_camera(
@@ -72,8 +95,6 @@ def calibrated_camera(
 ) -> tuple[Camera, dict[str, Any], PoseSource]:
     """The self-calibrated camera (or the default), its description, and the pose source for the
     main pass (with the sampled frames' people cached)."""
-    from mtvideo.calibration import self_calibrate
-
     size = reader.size
     gd = None
     if settings.camera.ground_distance is not None:
@@ -81,7 +102,9 @@ def calibrated_camera(
 
         gd = parse_ground_distance(settings.camera.ground_distance)
         check_inside(gd, size)
-    sampled = sample_people(reader, source, take, total)
+    sampled = sample_people(reader, source, take, total, import_calibration)
+    from mtvideo.calibration import self_calibrate
+
     cpu0 = time.process_time()
     result = self_calibrate(
         sampled.values(),
