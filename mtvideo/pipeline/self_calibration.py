@@ -16,7 +16,7 @@ from collections.abc import Iterator
 from typing import Any
 
 from mtvideo.camera import Camera, estimate_spread
-from mtvideo.pipeline.background import ReadAhead
+from mtvideo.pipeline.background import ReadAhead, quick_gil_handover
 from mtvideo.pipeline.pose_sources import PoseSource
 from mtvideo.pipeline.settings import ProcessSettings
 from mtvideo.pose.types import Person
@@ -78,6 +78,7 @@ def sample_people(
             analysed += 1
 
     with (
+        quick_gil_handover(),  # the network needs the GIL back between operators
         ReadAhead(reader, DECODE_AHEAD, "calibration-decode") as frames,
         ReadAhead(sampled(frames), DECODE_AHEAD, "calibration-pose") as people,
     ):
