@@ -58,7 +58,10 @@ def poses(
         float | None, typer.Option(help=f"YOLO person confidence (default {DEFAULT_CONF}).")
     ] = None,
     runtime: Annotated[
-        str | None, typer.Option(help="YOLO runtime: torch (default), auto, openvino, onnxruntime.")
+        str | None,
+        typer.Option(
+            help="YOLO runtime: auto (default, as process), torch, openvino, onnxruntime."
+        ),
     ] = None,
     long_edge: Annotated[
         int | None,
@@ -81,6 +84,7 @@ def poses(
     overwrite: Annotated[bool, typer.Option(help="Replace existing output files.")] = False,
 ) -> None:
     """Run only the 2D pose stage and write OpenPifpaf-style JSON lines (frame index and time)."""
+    from mtvideo.pipeline.settings import PoseSettings
     from mtvideo.pose.run import check_output, metadata_path
     from mtvideo.pose.select import select_estimator
 
@@ -96,7 +100,7 @@ def poses(
         checkpoint=checkpoint,
         imgsz=imgsz,
         conf=conf,
-        runtime=runtime,
+        runtime=PoseSettings.runtime if runtime is None else runtime,
         long_edge=long_edge,
         keypoint_threshold=keypoint_threshold,
         instance_threshold=instance_threshold,

@@ -48,7 +48,10 @@ PROCESS_OPTIONS: dict[str, dict[str, Any]] = {
     "imgsz": {"field": "pose.imgsz", "help": "YOLO inference size."},
     "runtime": {
         "field": "pose.runtime",
-        "help": "YOLO network runtime: torch (default), auto, openvino or onnxruntime.",
+        "help": (
+            "YOLO network runtime: auto (default: OpenVINO where installed, on the CPU), "
+            "torch, openvino or onnxruntime."
+        ),
     },
     "poses": {
         "field": "pose.poses_file",

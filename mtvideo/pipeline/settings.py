@@ -43,10 +43,11 @@ class PoseSettings:
         poses_file: precomputed poses (OpenPifpaf JSON / mtvideo JSON lines) instead of a backend.
         keypoint_threshold: keypoints below this confidence count as missing for the model
             (None: the backend's own, ``PoseEstimator.model_keypoint_threshold``).
-        runtime: what runs the YOLO network: ``torch`` (the default), ``auto`` (the fastest
-            compiled runtime installed, :mod:`mtvideo.pose.runtimes`), ``openvino`` or
-            ``onnxruntime``. PyTorch stays the default until a compiled runtime is shown faster
-            here within the memory target (docs/pose.md, "Compiled runtimes").
+        runtime: what runs the YOLO network: ``auto`` (the default: the fastest compiled
+            runtime installed on the CPU, OpenVINO, else PyTorch; :mod:`mtvideo.pose.runtimes`),
+            ``torch``, ``openvino`` or ``onnxruntime``. OpenVINO gives PyTorch's people to
+            1e-4 px in less wall time on two cores, within the memory target (docs/pose.md,
+            "Compiled runtimes").
     """
 
     backend: str = "auto"
@@ -54,7 +55,7 @@ class PoseSettings:
     imgsz: int | None = None
     poses_file: Path | None = None
     keypoint_threshold: float | None = None
-    runtime: str = "torch"
+    runtime: str = "auto"
 
     def __post_init__(self) -> None:
         from mtvideo.pose.runtimes import RUNTIME_CHOICES

@@ -85,8 +85,9 @@ class YoloPoseEstimator(PoseEstimator):
         imgsz: inference size in pixels (long edge, rounded up by Ultralytics to its stride).
         conf: minimum person confidence.
         iou: IoU threshold of the non-maximum suppression.
-        runtime: ``torch`` (the default), ``auto`` (the fastest compiled runtime installed, on
-            the CPU), ``openvino`` or ``onnxruntime``.
+        runtime: ``torch`` (this class's default, for callers that build it alone), ``auto`` (the
+            fastest compiled runtime installed, on the CPU; what ``process`` and ``poses`` run
+            unless told), ``openvino`` or ``onnxruntime``.
     """
 
     name = "yolo"
