@@ -88,13 +88,7 @@ def track(sequence: str, frames: list[int], fps: float):
     rows = [
         (r.frame.index, int(i), b) for r in released for i, b in zip(r.ids, r.boxes, strict=True)
     ]
-    xywh = np.array([[b[0], b[1], b[2] - b[0], b[3] - b[1]] for _, _, b in rows]).reshape(-1, 4)
-    return MotRows(
-        np.array([r[0] for r in rows], np.int64),
-        np.array([r[1] for r in rows], np.int64),
-        xywh,
-        np.ones(len(rows)),
-    )
+    return MotRows.from_tracks(rows)
 
 
 def keep_frames(rows, frames: list[int]):

@@ -32,6 +32,18 @@ class MotRows:
     boxes: np.ndarray
     scores: np.ndarray
 
+    @classmethod
+    def from_tracks(cls, rows: list[tuple[int, int, np.ndarray]]) -> MotRows:
+        """Rows of (frame, track id, box as left, top, right, bottom), score 1: a tracker's
+        output in the form the scoring reads."""
+        boxes = np.array([b for _, _, b in rows], np.float64).reshape(-1, 4)
+        return cls(
+            np.array([r[0] for r in rows], np.int64),
+            np.array([r[1] for r in rows], np.int64),
+            np.c_[boxes[:, :2], boxes[:, 2:] - boxes[:, :2]],
+            np.ones(len(rows)),
+        )
+
     def __len__(self) -> int:
         return len(self.frames)
 
