@@ -7,6 +7,7 @@ from typing import Annotated
 
 import typer
 
+from mtvideo.pipeline.settings import PoseSettings
 from mtvideo.pose.openpifpaf_backend import (
     DEFAULT_INSTANCE_THRESHOLD,
     DEFAULT_KEYPOINT_THRESHOLD,
@@ -58,11 +59,8 @@ def poses(
         float | None, typer.Option(help=f"YOLO person confidence (default {DEFAULT_CONF}).")
     ] = None,
     runtime: Annotated[
-        str | None,
-        typer.Option(
-            help="YOLO runtime: auto (default, as process), torch, openvino, onnxruntime."
-        ),
-    ] = None,
+        str, typer.Option(help="YOLO runtime: auto (as process), torch, openvino, onnxruntime.")
+    ] = PoseSettings.runtime,
     long_edge: Annotated[
         int | None,
         typer.Option(help="OpenPifpaf: rescale the long edge to this many pixels (default none)."),
@@ -84,7 +82,6 @@ def poses(
     overwrite: Annotated[bool, typer.Option(help="Replace existing output files.")] = False,
 ) -> None:
     """Run only the 2D pose stage and write OpenPifpaf-style JSON lines (frame index and time)."""
-    from mtvideo.pipeline.settings import PoseSettings
     from mtvideo.pose.run import check_output, metadata_path
     from mtvideo.pose.select import select_estimator
 
@@ -100,7 +97,7 @@ def poses(
         checkpoint=checkpoint,
         imgsz=imgsz,
         conf=conf,
-        runtime=PoseSettings.runtime if runtime is None else runtime,
+        runtime=runtime,
         long_edge=long_edge,
         keypoint_threshold=keypoint_threshold,
         instance_threshold=instance_threshold,
