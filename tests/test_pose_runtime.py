@@ -181,3 +181,16 @@ def test_doctor_names_the_runtime_auto_runs(monkeypatch):
     check = _pose_runtime()
     assert check.status == "warn" and check.detail.startswith("auto runs torch")
     assert "openvino not importable" in check.detail
+
+
+def test_pose_auto_passes_the_runtime_to_its_yolo_fallback():
+    """``--pose auto`` (the default) falls back to YOLO here, and that YOLO runs the runtime the
+    settings ask for: the default run must not silently lose the compiled network."""
+    from mtvideo.pose.select import openpifpaf_unavailable, select_estimator
+
+    if openpifpaf_unavailable(None) is None:
+        pytest.skip("OpenPifpaf's checkpoint is available here, so auto does not pick YOLO")
+    selection = select_estimator("auto", device="cpu", runtime="auto")
+    info = selection.estimator.describe()
+    assert info["runtime_requested"] == "auto"
+    assert info["runtime"] == choose_runtime("auto").runtime

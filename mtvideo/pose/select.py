@@ -115,8 +115,8 @@ def select_estimator(
     if unknown:
         raise TypeError(f"select_estimator got unknown options: {', '.join(unknown)}")
     given = {k: v for k, v in options.items() if v is not None}
-    if given.get("runtime") in ("auto", "torch") and pose != "yolo":
-        given.pop("runtime")  # what OpenPifpaf runs anyway
+    if given.get("runtime") in ("auto", "torch") and pose not in ("yolo", AUTO):
+        given.pop("runtime")  # what OpenPifpaf runs anyway (auto keeps it for YOLO's fallback)
     if pose != AUTO and pose not in backend_names():
         choices = ", ".join(pose_choices())
         raise InputError(f"unknown pose backend {pose!r}; choose one of: {choices}")
