@@ -25,6 +25,9 @@ def _run(clip, poses, out, *extra: str):
     return out
 
 
+# its self-calibration meets wild solver trials (their exp() overflows): they are rejected in
+# silence, not printed to the user as NumPy overflow warnings
+@pytest.mark.filterwarnings("error::RuntimeWarning")
 def test_rate_at_or_above_the_input_changes_nothing(tmp_path, example_clip, short_poses):
     base = ("--end", "3", "--no-video")
     every = _run(example_clip, short_poses, tmp_path / "every", *base, "--analysis-fps", "0")

@@ -129,7 +129,8 @@ def solve(
     while nfev < max_steps:
         step, predicted = _bounded_step(J, w, curv, f, lam, x, (lo, hi))
         trial = np.clip(x + step, lo, hi)
-        f_new = fun(trial)
+        with np.errstate(over="ignore", invalid="ignore"):  # a wild trial: non-finite, rejected
+            f_new = fun(trial)
         nfev += 1
         cost_new, w_new, curv_new = _loss(f_new, loss, f_scale)
         gain = (cost - cost_new) / predicted if predicted > 0 else -1.0
