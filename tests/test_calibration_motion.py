@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from mtvideo.calibration import motion
-from mtvideo.calibration.observations import Observations, extract
+from mtvideo.calibration.observation_stream import extract
+from mtvideo.calibration.observations import Observations
 from mtvideo.calibration.people import _Problem
 from mtvideo.synth.simulated_crowd import simulated_crowd
 

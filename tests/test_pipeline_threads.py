@@ -298,3 +298,35 @@ def test_outputs_open_after_the_first_frame_has_its_poses(
     result = process_video(example_clip, settings)
     assert len(at_open) == 1 and at_open[0][:1] == [0]
     assert result.frames == len(posed) > 3
+
+
+def test_without_a_camera_file_every_analysed_frame_is_posed_once(
+    no_thread_left, monkeypatch, tmp_path, short_poses, example_clip
+):
+    """The self-calibration's pass runs the pose source on every analysed frame (every other
+    one here) and the main pass answers from what it kept: each frame is posed once, in order,
+    and the progress display hears of both passes."""
+    from mtvideo.pipeline import process_video
+    from mtvideo.pipeline.pose_sources import PosesFileSource
+
+    posed: list[int] = []
+    find = PosesFileSource.__call__
+
+    def pose(self, frame):
+        posed.append(frame.index)
+        return find(self, frame)
+
+    monkeypatch.setattr(PosesFileSource, "__call__", pose)
+    settings = csv_only(tmp_path, short_poses, None, end_s=3.0, analysis_fps=3.5)
+    stages, done = [], []
+    result = process_video(
+        example_clip, settings, progress=lambda d, t: done.append((d, t)), stage=stages.append
+    )
+    analysed = result.summary["analysis"]["frames"]
+    assert posed == list(range(0, 2 * analysed - 1, 2)) and analysed >= 10
+    assert result.summary["camera"]["self_calibration"]["n_frames"] == analysed
+    assert stages == ["calibration", "main"]
+    total = result.frames
+    ends = [i for i, (d, t) in enumerate(done) if d == t == total]
+    assert len(ends) == 2 and ends[0] == total - 1  # to the end in the first pass, then the second
+    assert result.summary["time_per_frame_s"]["pose"] > 0  # the first pass's pose time counts

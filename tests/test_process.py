@@ -178,6 +178,8 @@ def test_without_a_camera_file_the_run_self_calibrates(self_calibrated_run):
     df = _tracks(self_calibrated_run)
     assert (df["bev_y_m"] > 0).all() and (df["predicted"] == 1).any()
     assert "scene_lines" not in calib  # the people alone, unless asked (--scene-lines)
+    # every analysed frame's people, not a sample of them
+    assert calib["n_frames"] == summary["analysis"]["frames"] == 150
 
 
 @pytest.mark.slow
@@ -202,10 +204,14 @@ def test_dev_clip_snapshot_self_calibrated_scores(self_calibrated_run, example_c
     a change that makes today's run worse. The accuracy claims for footage the
     tool has not seen rest on the simulator (docs/calibration.md).
 
-    Snapshot of 2026-12-20, after the fit was made to converge (it used to stop after a capped
-    number of evaluations, wherever that was): BEV error median 1.27 m, distance error 4.4 %, and
-    the three predictors' FDE within 1 % of each other (1.77 / 1.75 / 1.75 m), the position error
-    that all of them inherit being most of it. The bounds leave about 10 % over that."""
+    Snapshot of 2026-12-20, after the self-calibration was fed every analysed frame (it used
+    the people of every second frame of this clip, at most 100 frames of any video): BEV error
+    median 2.24 m, distance error 7.8 % (4.4 % from every second frame: this clip's nine people
+    pin the field of view down to ± 20 %, and the two samples land at +5.8 and +9.7 %, both
+    inside it), and MT's predictor 4 % behind constant velocity (2.62 / 2.51 m; the positions'
+    scale error, which a learned predictor inherits and constant velocity does not, is most of
+    it). Every frame was chosen on the simulator (benchmarks/calibration_streaming.py): a tie on
+    clips like this one, far better on long videos. The bounds leave about 10 % over that."""
     from mtvideo.camera import Camera
     from mtvideo.evaluation.gt3d import read_gt3d
     from mtvideo.evaluation.tracks_csv import read_tracks_csv
@@ -217,10 +223,10 @@ def test_dev_clip_snapshot_self_calibrated_scores(self_calibrated_run, example_c
         read_tracks_csv(self_calibrated_run / "campus_walk.tracks.csv"), gt, camera_truth=truth,
         tracking=False,
     )  # fmt: skip
-    assert res["distance_error"]["median_rel_pct"] <= 5.0, res["distance_error"]
-    assert res["bev_error_m"]["median"] <= 1.4, res["bev_error_m"]
+    assert res["distance_error"]["median_rel_pct"] <= 8.6, res["distance_error"]
+    assert res["bev_error_m"]["median"] <= 2.5, res["bev_error_m"]
     pred = res["prediction"]
-    assert pred["tool"]["fde_m"] <= 1.03 * pred["cv"]["fde_m"], pred
+    assert pred["tool"]["fde_m"] <= 1.08 * pred["cv"]["fde_m"], pred
 
 
 def test_fps_override(tmp_path, example_clip, example_camera, poses_file):

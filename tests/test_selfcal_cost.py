@@ -7,7 +7,8 @@ import numpy as np
 from scipy.optimize._numdiff import approx_derivative
 
 from mtvideo.calibration import people, self_calibrate
-from mtvideo.calibration.observations import collapse_static, extract, thin
+from mtvideo.calibration.observation_stream import extract
+from mtvideo.calibration.observations import collapse_static, thin
 from mtvideo.calibration.people_jacobian import jacobian
 from mtvideo.calibration.selfcal import MAX_FIT_OBSERVATIONS
 from mtvideo.synth.simulated_crowd import simulated_crowd

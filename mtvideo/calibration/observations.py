@@ -7,21 +7,18 @@ spread were measured on the simulator's walking bodies (:mod:`mtvideo.synth`, se
 ``benchmarks/calibration.py --ratios``), not on any real clip. The head top is not a COCO
 keypoint, so stature enters only through these ratios.
 
-Observations are linked into tracks by a nearest-foot-point assignment between consecutive
-analysed frames, so that the bootstrap can resample people (not frames) and a person who never
-moves counts once.
+Observations are linked into tracks as the frames arrive
+(:mod:`mtvideo.calibration.observation_stream`), so that the bootstrap can resample people (not
+frames) and a person who never moves counts once.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 from mtvideo.pose.types import Keypoint as K
-from mtvideo.pose.types import Person
 
 #: Height above the ground of each COCO keypoint used, as a fraction of stature (simulator means
 #: over walking and standing adults; the ankles' is the mean of the planted and the swinging foot).
@@ -146,66 +143,6 @@ def person_parts(
     return (uv[0], rel[0], ratio[0], mask[0]) if usable[0] else None
 
 
-def extract(
-    frames: Iterable[tuple[float, list[Person]]],
-    min_confidence: float = MIN_CONFIDENCE,
-    min_size_px: float = 20.0,
-) -> Observations:
-    """Observations of every usable person of every frame, linked into tracks."""
-    kps, frame, time_s = [], [], []
-    for f, (t, people) in enumerate(frames):
-        for person in people:
-            kps.append(np.asarray(person.keypoints, dtype=np.float64).reshape(17, 3))
-            frame.append(f)
-            time_s.append(float(t))
-    uv, rel, ratio, mask, usable = parts_of(np.array(kps).reshape(-1, 17, 3), min_confidence)
-    size = np.linalg.norm(uv[:, ANKLES] - uv[:, HEAD], axis=-1)
-    keep = usable & (size >= min_size_px)
-    sigma = rel * (size / SPAN_RATIO)[:, None] + NOISE_FLOOR_PX  # span: pixels per stature
-    frame_a = np.asarray(frame, np.int64)[keep]
-    time_a = np.asarray(time_s, np.float64)[keep]
-    uv, size = uv[keep], size[keep]
-    track = link_tracks(uv[:, ANKLES], size, frame_a, time_a)
-    return Observations(uv, sigma[keep], ratio[keep], mask[keep], frame_a, time_a, track, size)
-
-
-def link_tracks(
-    foot: np.ndarray,
-    size_px: np.ndarray,
-    frame: np.ndarray,
-    time_s: np.ndarray,
-    max_gap_s: float = 2.5,
-) -> np.ndarray:
-    """Track ids (N,) by a one-to-one nearest-foot assignment of each frame's observations to
-    the tracks seen in the last ``max_gap_s`` seconds; a pair is linked when the foot moved less
-    than a walker can in the time between them (about one stature per second, plus half a
-    stature of slack)."""
-    n = len(frame)
-    track = -np.ones(n, np.int64)
-    last: list[int] = []  # per track: index of its latest observation
-    for fr in np.unique(frame):
-        cur = np.flatnonzero(frame == fr)
-        t = float(time_s[cur[0]])
-        live = [k for k, i in enumerate(last) if 0 < t - time_s[i] <= max_gap_s]
-        if live:
-            prev = np.array([last[k] for k in live])
-            dt = t - time_s[prev]
-            scale = 0.5 * (size_px[prev][:, None] + size_px[cur][None, :]) / SPAN_RATIO
-            dist = np.linalg.norm(foot[prev][:, None] - foot[cur][None, :], axis=-1) / scale
-            gate = 0.5 + 1.0 * dt[:, None]
-            cost = np.where(dist < gate, dist, 1e6)
-            rows, cols = linear_sum_assignment(cost)
-            for r, c in zip(rows, cols, strict=True):
-                if cost[r, c] < 1e6:
-                    track[cur[c]] = live[r]
-                    last[live[r]] = int(cur[c])
-        for i in cur:
-            if track[i] < 0:
-                track[i] = len(last)
-                last.append(int(i))
-    return track
-
-
 def collapse_static(
     obs: Observations, min_motion: float = 0.25, min_span_s: float = 3.0
 ) -> tuple[Observations, int]:
@@ -230,18 +167,38 @@ def collapse_static(
     return obs.subset(keep), static
 
 
+#: Longest time (s) between the observations of a run that :func:`thin` keeps: the walking
+#: offsets were fitted on the simulator's 2 fps crowds, whose speeds are central differences over
+#: 1 s (neighbours 0.5 s apart).
+RUN_SPACING_S = 0.5
+
+
 def thin(obs: Observations, max_n: int, run: int = 3) -> Observations:
-    """At most about ``max_n`` observations, every person kept: each track's observations in
-    time order, runs of ``run`` consecutive ones taken at an even stride, so that every kept
-    observation still has its neighbours for the walking direction. A long clip then costs the
-    fit no more than a short one."""
+    """At most about ``max_n`` observations, every person kept: along each track (in time
+    order), runs of ``run`` observations taken at an even stride, so that every kept observation
+    still has its neighbours for the walking direction. A run's members are as far apart as the
+    stride and :data:`RUN_SPACING_S` allow (at a high frame rate consecutive frames repeat one
+    stride's pose and noise): with little to drop that is every k-th observation, with much to
+    drop runs of nearly consecutive ones. A long clip then costs the fit no more than a short
+    one."""
     if len(obs) <= max_n:
         return obs
     order = np.lexsort((obs.time_s, obs.track))
-    position = np.empty(len(obs), np.int64)  # rank of each observation within its track
-    starts = np.r_[0, np.flatnonzero(np.diff(obs.track[order])) + 1]
+    track = obs.track[order]
+    starts = np.r_[0, np.flatnonzero(np.diff(track)) + 1]
     counts = np.diff(np.r_[starts, len(obs)])
-    position[order] = np.arange(len(obs)) - np.repeat(starts, counts)
+    position = np.arange(len(obs)) - np.repeat(starts, counts)  # rank within its track
     stride = int(np.ceil(len(obs) / max_n))
-    keep = (position // run) % stride == 0
+    # each track's spacing of its members: the most observations within RUN_SPACING_S
+    dt = np.diff(obs.time_s[order])
+    step = np.empty(len(starts), np.int64)
+    for k, (a, n) in enumerate(zip(starts, counts, strict=True)):
+        gaps = dt[a : a + n - 1]
+        typical = float(np.median(gaps)) if len(gaps) else np.inf
+        step[k] = max(1, min(stride, int(RUN_SPACING_S / typical + 1e-9) if typical > 0 else 1))
+    gap = np.repeat(step, counts)
+    period = gap * run * np.ceil(stride / gap).astype(np.int64)
+    phase = position % period
+    keep = np.zeros(len(obs), bool)
+    keep[order] = (phase % gap == 0) & (phase < gap * run)
     return obs.subset(np.flatnonzero(keep))

@@ -1,8 +1,8 @@
-"""``self_calibrate``: a camera from the people of a sample of frames, with a bootstrap.
+"""``self_calibrate``: a camera from the people of a video's frames, with a bootstrap.
 
-The uncertainty is a bootstrap over people: tracks (see
-:func:`mtvideo.calibration.observations.link_tracks`) are drawn with replacement, and each
-replicate's camera is the fit's linearised response to those weights
+The uncertainty is a bootstrap over people: tracks
+(:class:`mtvideo.calibration.observation_stream.ObservationStream`) are drawn with replacement,
+and each replicate's camera is the fit's linearised response to those weights
 (:mod:`mtvideo.calibration.linearized`), not a refit, so it costs nothing per replicate. A
 camera is reported only when enough people were seen and the focal length is determined;
 otherwise ``ok`` is False with a one-line reason (the caller falls back to its default camera).
@@ -22,7 +22,8 @@ from scipy.special import stdtrit
 from mtvideo.calibration import people, plumb_lines
 from mtvideo.calibration.ground_distance import GroundDistance, anchor
 from mtvideo.calibration.linearized import replicates
-from mtvideo.calibration.observations import Observations, collapse_static, extract, thin
+from mtvideo.calibration.observation_stream import ObservationStream, stream_of
+from mtvideo.calibration.observations import Observations, collapse_static, thin
 from mtvideo.calibration.people import Fit, fit_people
 from mtvideo.calibration.plumb_lines import straight_cue
 from mtvideo.calibration.result import (
@@ -81,7 +82,7 @@ HFOV_LIMITS = (12.0, 140.0)
 
 
 def self_calibrate(
-    frames: Iterable[tuple[float, list[Person]]],
+    frames: Iterable[tuple[float, list[Person]]] | ObservationStream,
     image_size: tuple[int, int],
     stature_m: float = STATURE_MEAN_M,
     fps: float | None = None,
@@ -96,7 +97,8 @@ def self_calibrate(
     """Estimate focal length, height, pitch and roll from upright people.
 
     Args:
-        frames: ``(time_s, people)`` of each analysed frame (any sample of the video's frames).
+        frames: ``(time_s, people)`` of each analysed frame, or an :class:`ObservationStream`
+            that was fed them (the pipeline's: every analysed frame, in bounded memory).
         image_size: ``(width, height)`` of the frames.
         stature_m: mean stature of the people (the prior; ``stature_sd_m`` its per-person spread).
         fps: unused by the fit (times come with the frames); accepted for the pipeline's call.
@@ -111,14 +113,15 @@ def self_calibrate(
     del fps  # the frames carry their times
     width = int(image_size[0])
     size = (int(image_size[0]), int(image_size[1]))
-    frames = list(frames)
+    if not isinstance(frames, ObservationStream):
+        frames = stream_of(frames)
     base = {
         "image_size": size,
         "stature_m": stature_m,
         "stature_sd_m": stature_sd_m,
-        "n_frames": len(frames),
+        "n_frames": frames.n_frames,
     }
-    obs, n_static = collapse_static(extract(frames))
+    obs, n_static = collapse_static(frames.observations())
     obs = thin(obs, MAX_FIT_OBSERVATIONS)
     if obs.n_tracks < min_people or len(obs) < MIN_OBSERVATIONS:
         reason = (

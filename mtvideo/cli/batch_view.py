@@ -42,7 +42,9 @@ def run_batch_with_progress(
             bar.update(task, fps=rate())
 
         def on_progress(index: int, done: int, total: int) -> None:
-            frames_done[index] = done
+            # a video without a camera file runs two passes over its frames (the
+            # self-calibration's, with the pose network, then the main one): count each once
+            frames_done[index] = max(done, frames_done.get(index, 0))
             bar.update(task, fps=rate())
 
         try:

@@ -93,12 +93,23 @@ def _process_one(path: Path, settings: ProcessSettings, force: bool) -> None:
     def on_progress(done: int, total: int) -> None:
         if not bar.live.is_started:  # shown from the first frame: a refusal stays one line
             bar.start()
-        elapsed = bar.tasks[0].elapsed or 0.0
+        elapsed = bar.tasks[task].elapsed or 0.0
         rate = f"{done / elapsed:.1f}" if elapsed > 0 else "–"
         bar.update(task, completed=done, total=total, fps=rate)
 
+    def on_stage(name: str) -> None:
+        # without a camera file the pose network runs on every frame for the self-calibration
+        # first; the main pass (tracking, the model, the outputs) then gets a bar of its own
+        nonlocal task
+        if name == "calibration":
+            bar.update(task, description=f"{path.name}: calibrating")
+        elif bar.tasks[task].completed:
+            bar.update(task, description=f"{path.name}: calibrated")
+            bar.stop_task(task)
+            task = bar.add_task(path.name, total=None, fps="–")
+
     try:
-        results.append(process_video(path, settings, None, on_progress, force))
+        results.append(process_video(path, settings, None, on_progress, force, on_stage))
     except BaseException:
         bar.live.transient = True  # the error or "interrupted" line is all that stays
         raise

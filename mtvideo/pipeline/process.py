@@ -8,6 +8,7 @@ one output set (:mod:`mtvideo.pipeline.outputs`).
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 import sys
@@ -164,11 +165,16 @@ def pose_source(models: Models, settings: ProcessSettings, reader: VideoReader) 
 
 
 def choose_camera(
-    settings: ProcessSettings, reader: VideoReader, source: PoseSource, clock, total: int
+    settings: ProcessSettings,
+    reader: VideoReader,
+    source: PoseSource,
+    clock: AnalysisClock,
+    total: int,
+    progress: Callable[[int, int], None] | None = None,
 ) -> tuple[Camera, dict[str, Any], PoseSource]:
     """The camera file when given; else the camera estimated from the people (unless switched
     off), else the documented default. Returns the camera, what to add to its description and
-    the pose source for the main pass."""
+    the pose source for the main pass (``progress`` sees the self-calibration's pass)."""
     size = reader.size
     cam = settings.camera
     if cam.ground_distance is not None and (cam.file is not None or not cam.self_calibration):
@@ -186,7 +192,8 @@ def choose_camera(
         )
         window.warn_skipped = False  # the main pass warns once
         probe = AnalysisClock(reader.fps, settings.analysis_fps)
-        return calibrated_camera(settings, window, source, probe.take, total)
+        analysed = total if clock.every else math.ceil(total * clock.fps / reader.fps)
+        return calibrated_camera(settings, window, source, probe.take, analysed, progress)
     return Camera.default(size, cam.hfov_deg, cam.height_m), {}, source
 
 
@@ -250,6 +257,7 @@ def process_video(
     models: Models | None = None,
     progress: Callable[[int, int], None] | None = None,
     force: bool = False,
+    stage: Callable[[str], None] | None = None,
 ) -> ProcessResult:
     """Run the whole job on one video and write its outputs as one set (all or nothing).
 
@@ -257,9 +265,13 @@ def process_video(
         video: the input file.
         settings: see :class:`ProcessSettings`.
         models: preloaded networks (batch runs reuse them); loaded from ``settings`` if None.
-        progress: called as ``progress(frames_done, frames_total)`` after each frame.
+        progress: called as ``progress(frames_done, frames_total)`` after each frame of each
+            pass: without a camera file the self-calibration's pass (every analysed frame through
+            the pose network) comes first, then the main pass.
         force: use a poses file made from another video, and replace an output set that another
             input of the same stem wrote (:mod:`mtvideo.pipeline.input_checks`).
+        stage: called with ``"calibration"`` before the self-calibration's pass and ``"main"``
+            before the main pass, for a progress display.
     """
     settings, video, t_start = settings or ProcessSettings(), Path(video), time.perf_counter()
     reader = VideoReader(
@@ -278,21 +290,40 @@ def process_video(
     models = models or Models.load(settings)
     source = pose_source(models, settings, reader)
     clock = AnalysisClock(reader.fps, settings.analysis_fps)
-    camera, camera_info, source = choose_camera(settings, reader, source, clock, total)
+    if settings.camera.file is None and settings.camera.self_calibration and stage is not None:
+        stage("calibration")
+    camera, camera_info, source = choose_camera(settings, reader, source, clock, total, progress)
+    with contextlib.closing(source) if hasattr(source, "close") else contextlib.nullcontext():
+        if stage is not None:
+            stage("main")
+        run = _run(video, settings, reader, models, source, camera, camera_info, clock, t_start)
+        return _main_pass(run, outputs, progress, total)
+
+
+def _run(video, settings, reader, models, source, camera, camera_info, clock, t_start) -> Run:
+    """The main pass's stages on the chosen camera."""
     run_zones(settings.zones.file, camera, reader.size)  # pixel shapes on this camera's ground
     stages = build_stages(models, settings, source, camera, clock.fps)
-    run = Run(
+    stages.times["pose"] += getattr(source, "pose_s", 0.0)  # the calibration pass's
+    return Run(
         video, settings, reader, models, source, camera, camera_info, clock, stages, t_start=t_start
     )
+
+
+def _main_pass(run: Run, outputs: OutputSet, progress, total: int) -> ProcessResult:
+    """Track, localize and predict every frame, and write the outputs as one set."""
+    video, settings, reader, stages, source = (
+        run.video, run.settings, run.reader, run.stages, run.source
+    )  # fmt: skip
     meta = {"mtvideo_version": __version__, "video": str(video)}
     ctx = RunContext(
-        video, settings, camera, reader.size, reader.fps, stages.trajectories.pred_steps, meta
+        video, settings, run.camera, reader.size, reader.fps, stages.trajectories.pred_steps, meta
     )
     # decode and pose run in threads of their own, ahead of the tracker and the model
     with (
         quick_gil_handover(),
         ReadAhead(reader) as decode,
-        ReadAhead(detected(decode, stages, clock), POSE_AHEAD, "pose") as people,
+        ReadAhead(detected(decode, stages, run.clock), POSE_AHEAD, "pose") as people,
     ):
         # The pose backend's set-up and first frame hold the GIL most of the time (Ultralytics
         # builds, fuses and imports on its first call), so the outputs' imports (pandas, pyarrow,
