@@ -3,8 +3,9 @@ streamed observations (issue 25, "every analysed frame's people").
 
 Simulated cameras of the generalization test (``benchmarks/calibration.py --sim``'s mix) watch
 ETH/UCY walkers for ``--frames`` frames at ``--fps``; each camera is self-calibrated from every
-frame and from every ``--every``-th frame (what the pipeline did before: the people of at most
-100 frames spread over the video), and the table compares the two.
+frame (what ``process`` does), from every ``--every``-th frame (what it did before: the people of
+at most 100 frames spread over the video), and from as many frames in bursts
+(:mod:`mtvideo.calibration.frame_sample`, what ``calibrate --frames`` reads).
 
     python benchmarks/calibration_streaming.py --cameras 24 --frames 4200 --fps 7 --people 60 \
         --every 42
@@ -47,7 +48,12 @@ def _case(job: tuple) -> dict:
     h, p, _ = simple_pose_of(crowd.camera)
     truth = {"hfov_deg": cam.hfov_deg, "height_m": h, "pitch_deg": p}
     row["pitch"] = p
-    for name, frames in (("every", crowd.frames), ("sampled", crowd.frames[:: args.every])):
+    from mtvideo.calibration.frame_sample import sample_indices
+
+    budget = math.ceil(len(crowd.frames) / args.every)
+    bursts = [crowd.frames[i] for i in sample_indices(len(crowd.frames), budget, args.fps)]
+    sampled = crowd.frames[:: args.every]
+    for name, frames in (("every", crowd.frames), ("sampled", sampled), ("bursts", bursts)):
         t0 = time.process_time()
         res = self_calibrate(frames, crowd.image_size, bootstrap=args.bootstrap)
         out = {"ok": res.ok, "cpu_s": time.process_time() - t0, "people": res.n_people}
@@ -63,14 +69,16 @@ def _case(job: tuple) -> dict:
 
 def _table(rows: list[dict], args: argparse.Namespace) -> None:
     print(f"\n{len(rows)} cameras, {args.frames} frames at {args.fps:g} fps, "
-          f"people {'as drawn' if not args.people else args.people}, sample every "
-          f"{args.every}th frame\n")  # fmt: skip
+          f"people {'as drawn' if not args.people else args.people}, sample 1 frame in "
+          f"{args.every}\n")  # fmt: skip
     print(
         "| frames used | calibrated | \\|FOV err\\| % median / p90 / mean | \\|height err\\| % "
         "median | \\|pitch err\\| ° median | in 68 %: FOV / height / pitch | CPU s median |"
     )
     print("| --- | --- | --- | --- | --- | --- | --- |")
-    for name, label in (("every", "every frame"), ("sampled", f"every {args.every}th")):
+    labels = (("every", "every frame"), ("sampled", f"1 frame in {args.every}"),
+              ("bursts", "as many, in bursts (calibrate)"))  # fmt: skip
+    for name, label in labels:
         got = [r[name] for r in rows if name in r]
         ok = [g for g in got if g["ok"]]
         if not ok:
@@ -107,7 +115,7 @@ def main() -> None:
         for row in pool.map(_case, [(i, c, args) for i, c in enumerate(cams)]):
             rows.append(row)
             parts = []
-            for name in ("every", "sampled"):
+            for name in ("every", "sampled", "bursts"):
                 g = row.get(name, {})
                 fov = g.get("hfov_deg", math.nan)
                 parts.append(f"{name} {'ok' if g.get('ok') else 'no'} fov {fov:6.1f} %")

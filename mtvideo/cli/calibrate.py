@@ -206,16 +206,18 @@ def _middle_frame(video: Path, fps, start, end):
 
 
 def _people_sample(video, poses, pose, checkpoint, device, fps, start, end, frames, lines):
-    """(time_s, people) of up to ``frames`` frames spread over the range, the image of the
+    """(time_s, people) of up to ``frames`` frames spread over the range (in bursts on a long
+    video, :mod:`mtvideo.calibration.frame_sample`), the image of the
     frame with most people, the image size, and the scene's backdrop (with ``lines``, grey
     copies of a few frames spread over the range: the scene-lines cue reads their median)."""
+    from mtvideo.calibration.frame_sample import sample_indices
     from mtvideo.calibration.scene_lines import Backdrop
     from mtvideo.cli.console import progress_bar
     from mtvideo.video import open_video
 
     with open_video(video, fps=fps, start_s=start, end_s=end) as reader:
         expected = max(1, reader.expected_frames())
-        step = max(1, math.ceil(expected / frames))
+        wanted = set(sample_indices(expected, frames, reader.fps).tolist())
         size = reader.size
         backdrop = Backdrop(expected)
 
@@ -241,10 +243,10 @@ def _people_sample(video, poses, pose, checkpoint, device, fps, start, end, fram
         selection = select_estimator(pose, device=device, checkpoint=checkpoint)
         out, best_image, best_n = [], None, -1
         with progress_bar(transient=True) as bar:
-            task = bar.add_task(f"poses ({selection.name})", total=math.ceil(expected / step))
+            task = bar.add_task(f"poses ({selection.name})", total=len(wanted))
             for i, frame in enumerate(reader):
                 keep_grey(i, frame.image)
-                if i % step:
+                if i not in wanted:
                     continue
                 people = selection.estimator(frame.image)
                 out.append((frame.time_s, people))
@@ -258,7 +260,7 @@ def _people_sample(video, poses, pose, checkpoint, device, fps, start, end, fram
 
 def _poses_in_range(poses: Path, rate: float, start, end, frames: int) -> list:
     """(time_s, people, index) of up to ``frames`` frames of a poses file spread over the
-    range."""
+    range, as :func:`_people_sample` takes them."""
     from mtvideo.pose.jsonio import read_poses
 
     lo = -math.inf if start is None else start
@@ -270,7 +272,9 @@ def _poses_in_range(poses: Path, rate: float, start, end, frames: int) -> list:
             sample.append((t, f.people, f.index))
     if not sample:
         raise InputError("no frames of the poses file lie in the selected range", poses)
-    return sample[:: max(1, math.ceil(len(sample) / frames))]
+    from mtvideo.calibration.frame_sample import sample_indices
+
+    return [sample[i] for i in sample_indices(len(sample), frames, rate)]
 
 
 def _fmt(value, std, digits: int) -> tuple[str, str]:
