@@ -1,7 +1,7 @@
 """Feet first or feet and network, under a self-calibrated camera: the choice of
 ``mtvideo.pipeline.fusion.NET_WITH_ESTIMATED_CAMERA``, decided on the simulator.
 
-    python benchmarks/feet_first.py [--cameras 120] [--seed 1] [--workers 2]
+    python benchmarks/feet_first.py [--cameras 120] [--seed 1] [--workers 2] [--fit-camera-share]
 
 Each camera of the generalization test's mix (:func:`mtvideo.synth.crowd.draw_cameras`: FOV
 30–90°, height 3–15 m, pitch 5–45°, roll −5…5°, a barrel lens on half of them, 5–40 real ETH/UCY
@@ -19,6 +19,15 @@ that of the distance between two people in the same frame (free of the frame's y
 Cameras whose self-calibration falls back to the default camera are counted, not scored: there
 the camera has no spread and both policies fuse alike.
 
+The same placements score ``loc_sigma_m`` (the share of BEV errors within its ln 2, 0.5 when
+honest) with the camera's share of b as it was (factor 1) and as shipped
+(:data:`~mtvideo.pipeline.fusion.CAMERA_SHARE_SCALE`): the stage also gives each person's b
+without the camera's spread, so any factor's b follows from the same run
+(:func:`~mtvideo.pipeline.fusion.scale_camera_share`). ``--fit-camera-share`` prints the factor
+that makes feet first's coverage 0.5 on the run; a line compares each camera's tilt and height
+errors with their spreads, and the linear ground-distance error they make together with the one
+their spreads claim.
+
 The true positions come from the simulator's own draw: :func:`real_crowd` is run with its
 ``simulate`` wrapped to keep the ground positions it drew, and each detected person is matched to
 its walker and step by its keypoints (the same float32 values the crowd hands out).
@@ -32,6 +41,7 @@ import math
 import time
 from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -89,8 +99,9 @@ def estimated_camera(result, size):
     return camera_with_spread(result, size)
 
 
-def stages(camera):
-    """The pipeline's trajectory stage under ``camera``, once per policy."""
+def stages(camera, share_scale: float | None = None):
+    """The pipeline's trajectory stage under ``camera``, once per policy; ``share_scale`` for
+    another factor on the camera's share of b than the shipped one."""
     from mtvideo.pipeline.fusion import FeetModel
     from mtvideo.pipeline.localize import GroundHistory, TrajectoryStage
     from mtvideo.pipeline.settings import ModelSettings
@@ -101,13 +112,18 @@ def stages(camera):
         gap, forget = m.history_max_gap_s, m.history_forget_s
         positions = GroundHistory(2.0, gap, forget, _MT.obs_len, _MT.step_s)
         feet = FeetModel(net_with_estimated_camera=net)
+        if share_scale is not None:
+            feet = replace(feet, camera_share_scale=share_scale)
         out.append(TrajectoryStage(_MT, camera, True, positions, feet))
     return out
 
 
-def placements(crowd, truth: dict, camera) -> list[tuple[np.ndarray, list[tuple]]]:
+def placements(
+    crowd, truth: dict, camera, share_scale: float | None = None
+) -> list[tuple[np.ndarray, list[tuple]]]:
     """Per frame: the true positions (N, 2) of its people and each policy's placement, as
-    (N, 2) positions and their (N,) Laplace scale ``loc_sigma_m``."""
+    (N, 2) positions, their (N,) Laplace scale ``loc_sigma_m`` and that b without the camera's
+    spread."""
     from mtvideo.pipeline.history import TrackHistory
     from mtvideo.pipeline.settings import ModelSettings
     from mtvideo.pose.base import model_keypoint_threshold
@@ -117,7 +133,7 @@ def placements(crowd, truth: dict, camera) -> list[tuple[np.ndarray, list[tuple]
     threshold = model_keypoint_threshold("openpifpaf")
     m = ModelSettings()
     history = TrackHistory(2.0, m.history_max_gap_s, m.history_forget_s, _MT.obs_len, _MT.step_s)
-    both = stages(camera)
+    both = stages(camera, share_scale)
     out = []
     for time_s, people in crowd.frames:
         if not people:
@@ -133,35 +149,42 @@ def placements(crowd, truth: dict, camera) -> list[tuple[np.ndarray, list[tuple]
         wins = [history.window(int(tid), time_s) for tid in ids]
         windows = np.stack([w for w, _ in wins])
         lengths = np.array([n for _, n in wins], np.int64)
-        placed = [stage._place(windows, lengths, poses.boxes)[:2] for stage in both]
+        placed = [stage._place(windows, lengths, poses.boxes)[:3] for stage in both]
         out.append((np.array([xy for _, xy in found]), placed))
     return out
 
 
 def errors(frames, true_cam, axis_px) -> dict[str, dict[str, np.ndarray]]:
     """Each policy's BEV errors (m), relative ground-distance errors, relative errors of the
-    distance between two people of a frame, and whether each BEV error is within ln 2 of its
-    ``loc_sigma_m`` (half of them should be), over all of the camera's placed people."""
+    distance between two people of a frame, each person's ``loc_sigma_m`` (``b``), that b without
+    the camera's spread (``b_noise``) and true ground distance (``dist``), over all of the
+    camera's placed people."""
     from mtvideo.calibration.geometry import to_self_frame
 
-    out = {p: {"bev": [], "range": [], "pair": [], "cover": []} for p in POLICIES}
+    keys = ("bev", "range", "pair", "b", "b_noise", "dist")
+    out = {p: {k: [] for k in keys} for p in POLICIES}
     for truth_world, placed in frames:
         truth = to_self_frame(true_cam, truth_world, axis_px)
         i, j = np.triu_indices(len(truth), 1)
         true_pair = np.linalg.norm(truth[i] - truth[j], axis=1)
-        for policy, (xy, b) in zip(POLICIES, placed, strict=True):
+        for policy, (xy, b, b_noise) in zip(POLICIES, placed, strict=True):
             e = out[policy]
             e["bev"].append(np.linalg.norm(xy - truth, axis=1))
-            e["cover"].append(e["bev"][-1] <= math.log(2.0) * np.asarray(b))
+            e["b"].append(np.asarray(b, np.float64))
+            e["b_noise"].append(np.asarray(b_noise, np.float64))
             r_true = np.linalg.norm(truth, axis=1)
+            e["dist"].append(r_true)
             e["range"].append(np.linalg.norm(xy, axis=1) / r_true - 1.0)
             pair = np.linalg.norm(xy[i] - xy[j], axis=1)
             e["pair"].append(np.abs(pair / np.maximum(true_pair, 1e-6) - 1.0))
     return {p: {k: np.concatenate(v) for k, v in e.items()} for p, e in out.items()}
 
 
-def camera_case(job) -> dict:
-    """One camera: draw, self-calibrate, place both ways, score."""
+def calibrated_crowd(job) -> tuple:
+    """One camera drawn and self-calibrated: its row (``ok`` and the fallback's reason), the
+    drawn camera (redrawn where the first saw no crowd), the crowd, its truth
+    (:func:`crowd_with_truth`), the calibration's result and the estimated camera (None where
+    it fell back)."""
     global _MT
     from mtvideo.calibration import self_calibrate
     from mtvideo.synth.crowd import draw_cameras
@@ -184,17 +207,80 @@ def camera_case(job) -> dict:
         crowd, truth = crowd_with_truth(rng, cam, eth_ucy)
     row = {"index": index, "pitch": cam.pitch_deg, "people": cam.n_people, "k1": cam.k1}
     if crowd is None:
-        return {**row, "ok": False, "reason": "no crowd in view"}
+        return {**row, "ok": False, "reason": "no crowd in view"}, cam, None, {}, None, None
     result = self_calibrate(crowd.frames, crowd.image_size, fps=2.0)
     row.update(ok=bool(result.ok), reason=result.reason)
-    if not result.ok:
+    camera = estimated_camera(result, crowd.image_size) if result.ok else None
+    return row, cam, crowd, truth, result, camera
+
+
+def camera_case(job) -> dict:
+    """One camera: draw, self-calibrate, place both ways, score."""
+    row, cam, crowd, truth, result, camera = calibrated_crowd(job)
+    if camera is None:
         return row
-    camera = estimated_camera(result, crowd.image_size)
     frames = placements(crowd, truth, camera)
     axis_px = (float(camera.K[0, 2]), float(camera.K[1, 2]))
     row["errors"] = errors(frames, crowd.camera, axis_px)
     row["hfov_err_%"] = 100.0 * (result.estimate["hfov_deg"] / cam.hfov_deg - 1.0)
+    est, sd = result.estimate, result.spread
+    row["tilt"] = (est["pitch_deg"] - cam.pitch_deg, sd.get("pitch_deg") or math.nan)
+    height_sd = sd.get("height_m") or math.nan
+    row["height"] = (math.log(est["height_m"] / cam.height_m), height_sd / est["height_m"])
+    row["camera_height_m"] = float(est["height_m"])
     return row
+
+
+def rescaled_b(e: dict, scale: float) -> np.ndarray:
+    """The b of ``e``'s people with the camera's share scaled by ``scale`` instead of the
+    shipped factor (whose b the run holds)."""
+    from mtvideo.pipeline.fusion import CAMERA_SHARE_SCALE, scale_camera_share
+
+    raw = scale_camera_share(e["b"], e["b_noise"], 1.0 / CAMERA_SHARE_SCALE)
+    return scale_camera_share(raw, e["b_noise"], scale)
+
+
+def coverage(rows: list[dict], policy: str, scale: float) -> float:
+    """The share of every placed person's BEV error within ln 2 · b, the camera's share of b
+    scaled by ``scale``."""
+    inside = [
+        r["errors"][policy]["bev"] <= math.log(2.0) * rescaled_b(r["errors"][policy], scale)
+        for r in rows
+    ]
+    return float(np.mean(np.concatenate(inside)))
+
+
+def fit_camera_share(rows: list[dict], policy: str = POLICIES[0]) -> float:
+    """The factor on the camera's share of b that makes ``policy``'s coverage 0.5 (bisection:
+    the coverage grows with the factor)."""
+    lo, hi = 0.0, 2.0
+    for _ in range(30):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if coverage(rows, policy, mid) < 0.5 else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+def share_check(rows: list[dict]) -> None:
+    """Why the quadrature sum is too wide: each camera's tilt and height errors against their
+    spreads (median |z| is 0.674 for an honest Gaussian spread), their correlation, and the
+    ground-distance error they make together, d·δlnH − (d² + H²)/H · δtilt at each person's
+    true distance d, against the quadrature sum of their spreads (median 0.674 if independent)."""
+    rows = [r for r in rows if np.isfinite([r["tilt"][1], r["height"][1]]).all()]
+    zt = np.array([r["tilt"][0] / r["tilt"][1] for r in rows])
+    zh = np.array([r["height"][0] / r["height"][1] for r in rows])
+    ratio, flipped = [], []
+    for r in rows:
+        d, h = r["errors"][POLICIES[0]]["dist"], r["camera_height_m"]
+        g = (d**2 + h**2) / h
+        claimed = np.hypot(g * math.radians(r["tilt"][1]), d * r["height"][1])
+        ratio.append(np.abs(d * r["height"][0] - g * math.radians(r["tilt"][0])) / claimed)
+        flipped.append(np.abs(d * r["height"][0] + g * math.radians(r["tilt"][0])) / claimed)
+    print(f"\ncamera errors / spreads, median |z|: tilt {np.median(np.abs(zt)):.3f}, height "
+          f"{np.median(np.abs(zh)):.3f}; correlation of the two z {np.corrcoef(zt, zh)[0, 1]:+.2f}"
+          "; "
+          "their distance error / quadrature of their spreads, every person: median "
+          f"{np.median(np.concatenate(ratio)):.3f} (height error's sign flipped: "
+          f"{np.median(np.concatenate(flipped)):.3f}; 0.674 if independent)")  # fmt: skip
 
 
 def q(values, digits: int = 2, scale: float = 1.0) -> str:
@@ -208,13 +294,16 @@ def q(values, digits: int = 2, scale: float = 1.0) -> str:
 
 def table(rows: list[dict]) -> None:
     """Both policies on the calibrated cameras: per-camera medians, then over the cameras."""
+    from mtvideo.pipeline.fusion import CAMERA_SHARE_SCALE
+
     ok = [r for r in rows if r["ok"]]
     print(f"\n{len(ok)} of {len(rows)} cameras self-calibrated "
           "(the rest fell back to the default camera, where both policies fuse alike)")  # fmt: skip
     print("\n| policy | BEV error m, per camera: median / p90 | BEV error m, every person: "
           "median / p90 | |distance error| %, per camera | pair distance error %, per camera "
           "| cameras where it has the lower BEV median | BEV error <= ln2 · loc_sigma_m, every "
-          "person (0.5: honest) |")  # fmt: skip
+          f"person (0.5: honest), camera's share × 1 / × {CAMERA_SHARE_SCALE} (shipped) "
+          "|")  # fmt: skip
     print("|---|---|---|---|---|---|---|")
     med = {p: np.array([np.median(r["errors"][p]["bev"]) for r in ok]) for p in POLICIES}
     for p, other in zip(POLICIES, POLICIES[::-1], strict=True):
@@ -222,14 +311,15 @@ def table(rows: list[dict]) -> None:
         pair = [np.median(r["errors"][p]["pair"]) for r in ok if len(r["errors"][p]["pair"])]
         every = np.concatenate([r["errors"][p]["bev"] for r in ok])
         wins = int(np.sum(med[p] < med[other]))
-        cover = np.mean(np.concatenate([r["errors"][p]["cover"] for r in ok]))
+        before, after = coverage(ok, p, 1.0), coverage(ok, p, CAMERA_SHARE_SCALE)
         print(f"| {p} | {q(med[p])} | {q(every)} | {q(rng_err, 1, 100)} | {q(pair, 1, 100)} "
-              f"| {wins} of {len(ok)} | {cover:.3f} |")  # fmt: skip
+              f"| {wins} of {len(ok)} | {before:.3f} / {after:.3f} |")  # fmt: skip
     bias = {p: np.median([np.median(r["errors"][p]["range"]) for r in ok]) for p in POLICIES}
     print("\nmedian signed distance error over the cameras (+: too far): "
           + ", ".join(f"{p} {100 * b:+.1f} %" for p, b in bias.items()))  # fmt: skip
     ratio = med[POLICIES[1]] / np.maximum(med[POLICIES[0]], 1e-9)
     print(f"per camera, BEV median of {POLICIES[1]} / {POLICIES[0]}: median {np.median(ratio):.3f}")
+    share_check(ok)
 
 
 def main() -> None:
@@ -238,6 +328,12 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--workers", type=int, default=2, help="processes (at most 2)")
     ap.add_argument("--eth-ucy", type=Path, default=ROOT.parent / "shared" / "data" / "eth_ucy")
+    ap.add_argument(
+        "--fit-camera-share",
+        action="store_true",
+        help="print the factor on the camera's share of loc_sigma_m that makes feet first's "
+        "coverage 0.5 on this run (CAMERA_SHARE_SCALE)",
+    )
     args = ap.parse_args()
     if args.cameras < 1:
         ap.error(f"--cameras {args.cameras}: expected at least 1")
@@ -263,6 +359,11 @@ def main() -> None:
     print(f"\n{len(rows)} cameras in {time.perf_counter() - t0:.0f} s wall, seed {args.seed}")
     if any(r["ok"] for r in rows):
         table(rows)
+        if args.fit_camera_share:
+            share = fit_camera_share([r for r in rows if r["ok"]])
+            print(
+                f"\nCAMERA_SHARE_SCALE refitted on this run (feet first, coverage 0.5): {share:.3f}"
+            )
     else:
         print("no camera self-calibrated: nothing to compare")
 

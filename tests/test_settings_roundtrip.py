@@ -35,7 +35,7 @@ def _changed() -> ProcessSettings:
             False,
             0.5,
             3.0,
-            FeetModel(0.2, 0.4, 0.1, 0.3, 5.0, 2.0, True, 0.5, 0.9, 0.2),
+            FeetModel(0.2, 0.4, 0.1, 0.3, 5.0, 2.0, True, 0.5, 0.9, 0.2, 0.9),
             "cv",
         ),
         output=OutputSettings(Path("out"), ("parquet",), False, True, report=False),

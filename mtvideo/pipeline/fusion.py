@@ -73,6 +73,15 @@ NET_WITH_ESTIMATED_CAMERA = False
 FEETLESS_NET_WEIGHT = 0.15
 PRIOR_FACTOR = 1.03
 FEETLESS_B_REL = 0.087
+#: Under an estimated camera, the share of a person's reported b that the camera's spread adds
+#: (tilt, height and focal standard deviations, each taken in quadrature as if independent) is
+#: multiplied by this. The self-calibration fits the tilt and the height to the same feet and
+#: heads, so their errors come together (a steeper tilt with a higher camera) and their effects
+#: on a ground position partly cancel: summed as independent they overstate its error. Fitted on
+#: the simulator, seed 1 (108 self-calibrated cameras, feet first), so that half of the BEV
+#: errors lie within b ln 2 (``benchmarks/feet_first.py --cameras 130 --seed 1
+#: --fit-camera-share``; docs/provenance.md). 1.0: the quadrature sum as it was.
+CAMERA_SHARE_SCALE = 0.73
 
 
 @dataclass(frozen=True)
@@ -90,6 +99,7 @@ class FeetModel:
     feetless_net_weight: float = FEETLESS_NET_WEIGHT
     prior_factor: float = PRIOR_FACTOR
     feetless_b_rel: float = FEETLESS_B_REL
+    camera_share_scale: float = CAMERA_SHARE_SCALE
 
 
 #: the constants as fitted, the default of every caller
@@ -161,6 +171,17 @@ def ground_position(
     )
     sigma[usable] = LAPLACE_B_PER_STD * std
     return xy, sigma, usable
+
+
+def scale_camera_share(b: np.ndarray, b_noise: np.ndarray, scale: float) -> np.ndarray:
+    """The Laplace scale b (N,) with the camera's share rescaled: ``b_noise`` is the same
+    position's b without the camera's spread, and the rest of ``b²`` is that share, multiplied
+    by ``scale²``. The position is not touched; a camera without spread (``b == b_noise``)
+    keeps its b."""
+    b = np.asarray(b, dtype=np.float64)
+    b_noise = np.asarray(b_noise, dtype=np.float64)
+    share = np.maximum(np.square(b) - np.square(b_noise), 0.0)
+    return np.sqrt(np.square(b_noise) + scale**2 * share)
 
 
 def fuse_ground(

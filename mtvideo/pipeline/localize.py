@@ -31,6 +31,7 @@ from mtvideo.pipeline.fusion import (
     ankle_midpoint,
     fuse_ground,
     ground_position,
+    scale_camera_share,
 )
 from mtvideo.pipeline.history import TrackHistory
 
@@ -227,8 +228,9 @@ class TrajectoryStage:
     def _place(
         self, windows, lengths, boxes
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Ground position, its Laplace b, the b without the camera's own spread, and the
-        distance to the body centre, this frame."""
+        """Ground position, its Laplace b (the camera's share scaled by
+        ``feet.camera_share_scale``), the b without the camera's own spread, and the distance to
+        the body centre, this frame."""
         loc = self.mt.localize(windows, self.K, lengths)
         idx, last = np.arange(len(lengths)), lengths - 1
         xyz = loc.xyz_cam.astype(np.float64)[idx, last]  # (M, 3)
@@ -261,6 +263,8 @@ class TrajectoryStage:
             _, b_noise = fuse_ground(
                 geo, geo_b0, usable, net_xy, net_b, self.feet.net_b_scale, feet_first=feet_first
             )
+            # only the reported b: the fusion above weighed the positions with the whole spread
+            b = scale_camera_share(b, b_noise, self.feet.camera_share_scale)
         height = np.nan_to_num(
             loc.box_size_m[idx, last, 0].astype(np.float64), nan=FALLBACK_BODY_HEIGHT_M
         )
