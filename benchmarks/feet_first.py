@@ -99,16 +99,16 @@ def estimated_camera(result, size):
     return camera_with_spread(result, size)
 
 
-def stages(camera, share_scale: float | None = None):
-    """The pipeline's trajectory stage under ``camera``, once per policy; ``share_scale`` for
-    another factor on the camera's share of b than the shipped one."""
+def stages(camera, share_scale: float | None = None, policies: tuple[str, ...] = POLICIES):
+    """The pipeline's trajectory stage under ``camera``, once per policy of ``policies``;
+    ``share_scale`` for another factor on the camera's share of b than the shipped one."""
     from mtvideo.pipeline.fusion import FeetModel
     from mtvideo.pipeline.localize import GroundHistory, TrajectoryStage
     from mtvideo.pipeline.settings import ModelSettings
 
     m = ModelSettings()
     out = []
-    for net in (False, True):
+    for net in (p == POLICIES[1] for p in policies):
         gap, forget = m.history_max_gap_s, m.history_forget_s
         positions = GroundHistory(2.0, gap, forget, _MT.obs_len, _MT.step_s)
         feet = FeetModel(net_with_estimated_camera=net)
@@ -119,11 +119,15 @@ def stages(camera, share_scale: float | None = None):
 
 
 def placements(
-    crowd, truth: dict, camera, share_scale: float | None = None
+    crowd,
+    truth: dict,
+    camera,
+    share_scale: float | None = None,
+    policies: tuple[str, ...] = POLICIES,
 ) -> list[tuple[np.ndarray, list[tuple]]]:
-    """Per frame: the true positions (N, 2) of its people and each policy's placement, as
-    (N, 2) positions, their (N,) Laplace scale ``loc_sigma_m`` and that b without the camera's
-    spread."""
+    """Per frame: the true positions (N, 2) of its people and each policy's placement (of
+    ``policies``, in that order), as (N, 2) positions, their (N,) Laplace scale ``loc_sigma_m``
+    and that b without the camera's spread."""
     from mtvideo.pipeline.history import TrackHistory
     from mtvideo.pipeline.settings import ModelSettings
     from mtvideo.pose.base import model_keypoint_threshold
@@ -133,7 +137,7 @@ def placements(
     threshold = model_keypoint_threshold("openpifpaf")
     m = ModelSettings()
     history = TrackHistory(2.0, m.history_max_gap_s, m.history_forget_s, _MT.obs_len, _MT.step_s)
-    both = stages(camera, share_scale)
+    both = stages(camera, share_scale, policies)
     out = []
     for time_s, people in crowd.frames:
         if not people:
