@@ -32,6 +32,8 @@ def test_scale_camera_share_keeps_b_without_spread():
     np.testing.assert_allclose(
         scale_camera_share(b, b_noise, 0.5), np.sqrt(b_noise**2 + 0.25 * np.array([0.16, 0, 2.25]))
     )
+    unplaced = scale_camera_share(np.array([np.nan, np.inf]), np.array([np.nan, np.inf]), 0.5)
+    np.testing.assert_array_equal(unplaced, [np.nan, np.inf])
 
 
 @pytest.fixture(scope="module")

@@ -177,11 +177,13 @@ def scale_camera_share(b: np.ndarray, b_noise: np.ndarray, scale: float) -> np.n
     """The Laplace scale b (N,) with the camera's share rescaled: ``b_noise`` is the same
     position's b without the camera's spread, and the rest of ``b²`` is that share, multiplied
     by ``scale²``. The position is not touched; a camera without spread (``b == b_noise``)
-    keeps its b."""
+    keeps its b, and so does a b that is not finite (NaN where nobody is placed)."""
     b = np.asarray(b, dtype=np.float64)
     b_noise = np.asarray(b_noise, dtype=np.float64)
-    share = np.maximum(np.square(b) - np.square(b_noise), 0.0)
-    return np.sqrt(np.square(b_noise) + scale**2 * share)
+    finite = np.isfinite(b) & np.isfinite(b_noise)
+    with np.errstate(invalid="ignore"):
+        share = np.maximum(np.square(b) - np.square(b_noise), 0.0)
+        return np.where(finite, np.sqrt(np.square(b_noise) + scale**2 * share), b)
 
 
 def fuse_ground(
