@@ -285,11 +285,48 @@ def progress_line(row: dict) -> str:
     return line
 
 
+#: the scale errors of ``--scale-check`` (an estimated camera's distances are a few % off) and
+#: the position noise the predictors are given there (m per axis; the predictor is told it)
+SCALES = (0.85, 0.93, 1.0, 1.07, 1.15)
+SCALE_NOISE_M = (0.0, 0.3)
+
+
+def scale_check(eth_ucy: Path, seed: int) -> None:
+    """Does a scale error alone hurt MT more than the baselines? Every 4 + 6 window of the
+    held-out scenes' true tracks, scaled by ``s`` (as an estimated camera's distances are),
+    with seeded noise of a known level; FDE at 3 s in the scaled frame, where constant velocity
+    is exactly scale-free and any change of MT's error is its own."""
+    from mtvideo.pipeline.localize import rule_predictor
+    from mtvideo.synth.trajectories import DEFAULT_SPLITS, scene_windows
+
+    load_shipped_model()
+    windows = np.concatenate([scene_windows(eth_ucy, sc)[0] for sc in DEFAULT_SPLITS["test"]])
+    obs_len = _MT.obs_len
+    rules = {n: rule_predictor(n, _MT) for n in PREDICTORS[1:]}
+    print(f"\n{len(windows)} true windows of {', '.join(DEFAULT_SPLITS['test'])}; FDE at 3 s (m)"
+          " in the scaled frame, mean over the windows\n")  # fmt: skip
+    print("| noise m | scale | " + " | ".join(PREDICTORS) + " | mt / kalman |")
+    print("|---|---|" + "---|" * (len(PREDICTORS) + 1))
+    for noise in SCALE_NOISE_M:
+        jitter = np.random.default_rng(seed).normal(0.0, noise, windows[:, :obs_len].shape)
+        for scale in SCALES:
+            obs = (scale * windows[:, :obs_len] + jitter).astype(np.float32)
+            truth = scale * windows[:, -1]
+            sigma = np.full(obs.shape[:2], noise, np.float32)
+            preds = {"mt": _MT.predict(obs, sigma)} | {n: r(obs) for n, r in rules.items()}
+            fde = {
+                n: float(np.linalg.norm(p[:, -1] - truth, axis=1).mean()) for n, p in preds.items()
+            }
+            cells = " | ".join(f"{fde[n]:.3f}" for n in PREDICTORS)
+            print(f"| {noise:g} | {scale:g} | {cells} | {fde['mt'] / fde['kalman']:.3f} |")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--cameras", type=int, default=30, help="tilted cameras drawn (>= 1)")
     ap.add_argument("--seed", type=int, default=1, help="1 decides, 0 checks")
     ap.add_argument("--workers", type=int, default=1, help="processes (at most 2)")
+    ap.add_argument("--scale-check", action="store_true", help="only the scale-error check")
     ap.add_argument("--jsonl", type=Path, help="also write each camera's scores here")
     ap.add_argument("--eth-ucy", type=Path, default=ROOT.parent / "shared" / "data" / "eth_ucy")
     args = ap.parse_args()
@@ -297,6 +334,9 @@ def main() -> None:
         ap.error(f"--cameras {args.cameras}: expected at least 1")
     if not (args.eth_ucy / "biwi_eth.txt").is_file():
         ap.error(f"--eth-ucy {args.eth_ucy}: no ETH/UCY scene files there")
+    if args.scale_check:
+        scale_check(args.eth_ucy, args.seed)
+        return
     from mtvideo.synth.crowd import draw_cameras
 
     cams = draw_cameras(np.random.default_rng(args.seed), args.cameras, (5, 40), False, 0.5)
