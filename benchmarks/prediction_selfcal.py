@@ -1,25 +1,29 @@
 """Which predictor under a self-calibrated camera: MT's Transformer, constant velocity or Kalman,
-each run by the pipeline's own trajectory stage, on the simulator's cameras; the evidence behind
-``--predictor auto`` (``mtvideo.pipeline.predictor_choice``).
+each run by the pipeline's own trajectory stage, on the simulator's cameras: the evidence that
+kept ``--predictor mt`` the default without a camera file (docs/model.md).
 
-    python benchmarks/prediction_selfcal.py [--cameras 30] [--seed 1] [--workers 1]
+    python benchmarks/prediction_selfcal.py [--cameras 40] [--seed 1] [--workers 1] [--jsonl F]
+    python benchmarks/prediction_selfcal.py --scale-check [--seed 1]
 
 Each camera of the generalization test's mix (:func:`mtvideo.synth.crowd.draw_cameras`, as in
 ``benchmarks/calibration.py --sim`` and ``benchmarks/feet_first.py``) films 5–40 real walkers
-through the detector model, 60 frames at 2 fps, so that a walker's 8 s in view holds 4 observed
-and 6 future steps. The walkers come only from ``biwi_eth`` and ``biwi_hotel``: the scenes the
-shipped predictor never trained on (it learned from students001/003, uni_examples and
-crowds_zara03, and chose its checkpoint on crowds_zara01; docs/model_card.md). The camera is
-self-calibrated by :func:`~mtvideo.calibration.self_calibrate` as a run without a camera file does
-it; its people are then placed and predicted by
-:class:`~mtvideo.pipeline.localize.TrajectoryStage` (the shipped OpenPifpaf localizer, the feet,
-2 Hz histories, the tracker's padded boxes) once per predictor, under (a) the camera the run
-would use (the estimate with its spread, or the level default camera where the fit falls back)
-and (b) the true camera. Every prediction whose 6 future steps the walker still walks is scored
-against the true positions, moved into the estimated camera's self frame
+through the detector model, 60 frames at 2 fps, so that a walker's 8 s in view holds 4 observed and
+6 future steps. The walkers come only from ``biwi_eth`` and ``biwi_hotel``: the scenes the shipped
+predictor never trained on (it learned from students001/003, uni_examples and crowds_zara03, and
+chose its checkpoint on crowds_zara01; docs/model_card.md). The camera is self-calibrated by
+:func:`~mtvideo.calibration.self_calibrate` as a run without a camera file does it (its default
+linearised bootstrap, about a tenth of the fit's CPU time here: without it the estimate has no
+spread and the stage would treat it as a measured camera); its people are then placed and predicted
+by :class:`~mtvideo.pipeline.localize.TrajectoryStage` (the shipped OpenPifpaf localizer, the feet,
+2 Hz histories, the tracker's padded boxes) once per predictor, under (a) the camera the run would
+use (the estimate with its spread, or the level default camera where the fit falls back) and (b)
+the true camera. Every prediction whose 6 future steps the walker still walks is scored against the
+true positions, moved into the estimated camera's self frame
 (:func:`~mtvideo.calibration.geometry.to_self_frame`) for (a) and left in the true world for (b):
-ADE over the 6 steps and FDE at 3 s, averaged per camera, then the median over the cameras and
-on how many cameras each predictor has the lowest FDE.
+ADE over the 6 steps and FDE at 3 s, averaged per camera, then the median over the cameras and on
+how many cameras each predictor has the lowest FDE; the same for the people within 40 m of the
+camera (the example clip's range). ``--scale-check`` asks whether a scale error alone hurts MT: the
+held-out scenes' true windows, scaled, with and without noise.
 """
 
 from __future__ import annotations
@@ -323,7 +327,7 @@ def scale_check(eth_ucy: Path, seed: int) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--cameras", type=int, default=30, help="tilted cameras drawn (>= 1)")
+    ap.add_argument("--cameras", type=int, default=40, help="tilted cameras drawn (>= 1)")
     ap.add_argument("--seed", type=int, default=1, help="1 decides, 0 checks")
     ap.add_argument("--workers", type=int, default=1, help="processes (at most 2)")
     ap.add_argument("--scale-check", action="store_true", help="only the scale-error check")

@@ -172,7 +172,10 @@ class ModelSettings:
             network (:class:`~mtvideo.pipeline.fusion.FeetModel`, fitted on the simulator).
         predictor: ``mt`` (the checkpoint's Transformer), ``cv`` (constant velocity) or
             ``kalman`` (a constant-velocity Kalman filter), all from the same 2 Hz ground
-            positions. ``mt`` is the default: on the dev split it beats both (README).
+            positions. ``mt`` is the default, with or without a camera file: on the dev split
+            with its camera file it beats both (README), and on simulated cameras of held-out
+            walkers it beats both under the self-calibrated, the default and the true camera
+            (``benchmarks/prediction_selfcal.py``, docs/model.md).
     """
 
     checkpoint: Path | None = None
