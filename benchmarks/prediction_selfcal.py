@@ -247,9 +247,11 @@ def group_scores(rows: list[dict], kind: str, ok: bool | None, subset: str) -> l
 def table(rows: list[dict], seed: int, subset: str) -> None:
     """Per camera group × predictor: ADE and FDE medians over the cameras, and FDE wins."""
     which = "every person" if subset == "all" else f"people within {NEAR_M:g} m"
-    print(f"\nseed {seed}, {which}: median over cameras of each camera's mean error (m) over the"
-          " predictions whose 6 future steps are walked; wins: cameras where it has the lowest"
-          " FDE; placed: median over cameras of the placed positions' median BEV")  # fmt: skip
+    print(
+        f"\nseed {seed}, {which}: median over cameras of each camera's mean error (m) over"
+        " the predictions whose 6 future steps are walked; wins: cameras where it has the"
+        " lowest FDE; placed: median over cameras of the placed positions' median BEV error"
+    )
     print("\n| camera | predictor | cameras | predictions | placed m | ADE median | FDE median "
           "| FDE wins |\n|---|---|---|---|---|---|---|---|")  # fmt: skip
     notes = []
