@@ -118,6 +118,23 @@ def stages(camera, share_scale: float | None = None, policies: tuple[str, ...] =
     return out
 
 
+def frame_windows(history, camera, people, ids, time_s: float, threshold: float, padding=None):
+    """What the pipeline hands the trajectory stage for one frame: its people's boxes (the
+    tracker's padding), and each person's keypoint window (undistorted, the model's keypoint
+    rule applied) from ``history``, which this frame's keypoints join first."""
+    from mtvideo.pose.rule import kept_keypoints
+    from mtvideo.tracking.types import Poses
+
+    poses = Poses.from_people(people, padding)
+    und = poses.keypoints.copy()
+    und[..., :2] = camera.undistort_pixels(poses.keypoints[..., :2])
+    und[~kept_keypoints(poses.keypoints[..., 2], threshold)] = 0.0
+    for tid, k in zip(ids, und, strict=True):
+        history.add(int(tid), time_s, k)
+    wins = [history.window(int(tid), time_s) for tid in ids]
+    return poses, np.stack([w for w, _ in wins]), np.array([n for _, n in wins], np.int64)
+
+
 def placements(
     crowd,
     truth: dict,
@@ -131,8 +148,6 @@ def placements(
     from mtvideo.pipeline.history import TrackHistory
     from mtvideo.pipeline.settings import ModelSettings
     from mtvideo.pose.base import model_keypoint_threshold
-    from mtvideo.pose.rule import kept_keypoints
-    from mtvideo.tracking.types import Poses
 
     threshold = model_keypoint_threshold("openpifpaf")
     m = ModelSettings()
@@ -144,15 +159,7 @@ def placements(
             continue
         found = [truth[np.asarray(p.keypoints, np.float32).tobytes()] for p in people]
         ids = np.array([i for i, _ in found])
-        poses = Poses.from_people(people)
-        und = poses.keypoints.copy()
-        und[..., :2] = camera.undistort_pixels(poses.keypoints[..., :2])
-        und[~kept_keypoints(poses.keypoints[..., 2], threshold)] = 0.0
-        for tid, k in zip(ids, und, strict=True):
-            history.add(int(tid), time_s, k)
-        wins = [history.window(int(tid), time_s) for tid in ids]
-        windows = np.stack([w for w, _ in wins])
-        lengths = np.array([n for _, n in wins], np.int64)
+        poses, windows, lengths = frame_windows(history, camera, people, ids, time_s, threshold)
         placed = [stage._place(windows, lengths, poses.boxes)[:3] for stage in both]
         out.append((np.array([xy for _, xy in found]), placed))
     return out

@@ -37,7 +37,7 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
-from feet_first import recording_positions
+from feet_first import frame_windows, recording_positions
 
 ROOT = Path(__file__).resolve().parents[1]
 PREDICTORS = ("mt", "cv", "kalman")
@@ -111,8 +111,6 @@ def predictions(crowd, step_of: dict, camera) -> list[tuple]:
     from mtvideo.pipeline.history import TrackHistory
     from mtvideo.pipeline.settings import ModelSettings, TrackerSettings
     from mtvideo.pose.base import model_keypoint_threshold
-    from mtvideo.pose.rule import kept_keypoints
-    from mtvideo.tracking.types import Poses
 
     threshold = model_keypoint_threshold("openpifpaf")
     m = ModelSettings()
@@ -125,15 +123,9 @@ def predictions(crowd, step_of: dict, camera) -> list[tuple]:
             continue
         found = np.array([step_of[np.asarray(p.keypoints, np.float32).tobytes()] for p in people])
         ids = found[:, 0]
-        poses = Poses.from_people(people, padding)
-        und = poses.keypoints.copy()
-        und[..., :2] = camera.undistort_pixels(poses.keypoints[..., :2])
-        und[~kept_keypoints(poses.keypoints[..., 2], threshold)] = 0.0
-        for tid, k in zip(ids, und, strict=True):
-            history.add(int(tid), time_s, k)
-        wins = [history.window(int(tid), time_s) for tid in ids]
-        windows = np.stack([w for w, _ in wins])
-        lengths = np.array([n for _, n in wins], np.int64)
+        poses, windows, lengths = frame_windows(
+            history, camera, people, ids, time_s, threshold, padding
+        )
         rows = {n: s(ids, time_s, windows, lengths, poses.boxes) for n, s in by_name.items()}
         predicted = rows[PREDICTORS[0]]["predicted"].astype(bool)
         preds = {n: r["pred"] for n, r in rows.items()}
