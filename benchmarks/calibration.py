@@ -65,6 +65,7 @@ sys.path.insert(0, str(ROOT))
 
 from mtvideo.calibration import self_calibrate, simple_pose_of  # noqa: E402
 from mtvideo.calibration.geometry import hfov_from_focal  # noqa: E402
+from mtvideo.synth.crowd import STANDING_FRACTION  # noqa: E402
 from mtvideo.synth.simulated_crowd import simulated_crowd  # noqa: E402
 
 
@@ -341,20 +342,21 @@ def _sim_case(job: tuple) -> dict:
     self-calibrate, score against the truth. Module level so that a process pool can run it."""
     from mtvideo.synth.crowd import real_crowd
 
-    index, seed, cam, eth_ucy, bootstrap, redraw, settings, with_lines, principal_sd = job
+    index, seed, cam, eth_ucy, bootstrap, redraw, settings, with_lines, principal_sd, clip = job
     apply_settings(settings)
+    shape = {"frames": clip["frames"], "fps": clip["fps"], "motion": clip["motion"]}
     # the principal point's offset from a generator of its own: the same cameras otherwise
     offset = np.random.default_rng([seed, index, 11]).normal(0.0, principal_sd, 2)
     offset = (float(offset[0]), float(offset[1])) if principal_sd else (0.0, 0.0)
     cam = dataclasses.replace(cam, principal_offset=offset)
     rng = np.random.default_rng([seed, index])
     redraws = 0
-    crowd = real_crowd(rng, cam, eth_ucy)
+    crowd = real_crowd(rng, cam, eth_ucy, **shape)
     while crowd is None and redraws < 20:
         redraws += 1
         cam = redraw(np.random.default_rng([seed, index, redraws]), cam)
         cam = dataclasses.replace(cam, principal_offset=offset)
-        crowd = real_crowd(rng, cam, eth_ucy)
+        crowd = real_crowd(rng, cam, eth_ucy, **shape)
     if crowd is None:
         raise RuntimeError(f"camera {index}: no visible crowd after {redraws} redraws")
     lines = None
@@ -374,7 +376,8 @@ def _sim_case(job: tuple) -> dict:
            "k1": cam.k1, "people": cam.n_people, "level": abs(cam.pitch_deg) < 5.0,
            "redraws": redraws, "ok": res.ok, "reason": res.reason,
            "cpu_s": time.process_time() - t0,
-           "n_seen": int(res.n_people),
+           "n_seen": int(res.n_people), "n_obs": int(res.n_observations),
+           "frames": clip["frames"], "fps": clip["fps"],
            "verticals": (res.extra or {}).get("scene_lines", {}).get("vertical", 0)}  # fmt: skip
     if res.estimate:
         row.update(errors(res, crowd.camera, crowd.image_size[0]))
@@ -395,15 +398,17 @@ def sim_rows(args: argparse.Namespace) -> list[dict]:
     import functools
     from concurrent.futures import ProcessPoolExecutor
 
-    from mtvideo.synth.crowd import draw_cameras
+    from mtvideo.synth.crowd import Motion, draw_cameras
 
     people, choices = args.people
+    motion = Motion(args.standing, args.speed_scale)
+    clip = {"frames": args.frames, "fps": args.fps, "motion": motion}
     cams = draw_cameras(np.random.default_rng(args.seed), args.sim, people, choices,
                         args.lens_fraction, level=args.level)  # fmt: skip
     jobs = [
         (i, args.seed, c, str(args.eth_ucy), args.bootstrap,
          _redraw_level if i >= args.sim else functools.partial(_redraw_tilted, args.lens_fraction),
-         fit_settings(args), args.scene_lines, args.principal_sd)
+         fit_settings(args), args.scene_lines, args.principal_sd, clip)
         for i, c in enumerate(cams)
     ]  # fmt: skip
     # the level cameras spread among the tilted ones, so that a run cut short holds both kinds
@@ -430,8 +435,8 @@ def sim_rows(args: argparse.Namespace) -> list[dict]:
         out.close()
     print(f"\n{len(rows)} cameras in {time.perf_counter() - t0:.0f} s wall, "
           f"{sum(r['cpu_s'] for r in rows):.0f} s of self-calibration CPU "
-          f"({args.workers} workers, bootstrap {args.bootstrap}; "
-          f"{fit_settings(args)})")  # fmt: skip
+          f"({args.workers} workers, bootstrap {args.bootstrap}; {args.frames} frames at "
+          f"{args.fps:g} fps, {motion}; {fit_settings(args)})")  # fmt: skip
     return rows
 
 
@@ -521,6 +526,18 @@ def sim_table(rows: list[dict]) -> None:
     print(f"cameras redrawn because no crowd fitted in their view: {redrawn}")
 
 
+def check_clip_shape(ap: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """One line and exit 2 for a ``--sim`` clip that cannot be drawn."""
+    if args.frames < 2:
+        ap.error(f"--frames {args.frames}: expected at least 2 frames")
+    if not 0.0 < args.fps <= 60.0:
+        ap.error(f"--fps {args.fps}: expected a rate in (0, 60]")
+    if not 0.0 <= args.standing <= 1.0:
+        ap.error(f"--standing {args.standing}: expected a share in [0, 1]")
+    if not 0.0 <= args.speed_scale <= 1.0:
+        ap.error(f"--speed-scale {args.speed_scale}: expected a factor in [0, 1]")
+
+
 def people_mix(text: str) -> tuple[tuple[int, ...], bool]:
     """``LO-HI`` (uniform counts) or ``A,B,C`` (one of the listed counts)."""
     try:
@@ -581,6 +598,20 @@ def main() -> None:
     ap.add_argument("--people", type=people_mix, default=people_mix("5-40"),
                     help="--sim crowd sizes: LO-HI or A,B,C (default 5-40)")  # fmt: skip
     ap.add_argument("--level", type=int, default=20, help="--sim: level cameras added")
+    ap.add_argument("--frames", type=int, default=40, help="--sim: frames of each clip")
+    ap.add_argument("--fps", type=float, default=2.0, help="--sim: the clips' frame rate")
+    ap.add_argument(
+        "--standing",
+        type=float,
+        default=STANDING_FRACTION,
+        help="--sim: share of people who stand still (default %(default)s)",
+    )
+    ap.add_argument(
+        "--speed-scale",
+        type=float,
+        default=1.0,
+        help="--sim: factor on the walkers' displacements (below 1: slow walkers)",
+    )
     ap.add_argument("--lens-fraction", type=float, default=0.5,
                     help="--sim: share of cameras with a barrel lens")  # fmt: skip
     ap.add_argument("--workers", type=int, default=2, help="--sim: processes (at most 2)")
@@ -633,6 +664,7 @@ def main() -> None:
             ap.error(f"--lens-fraction {args.lens_fraction}: expected a share in [0, 1]")
         if not (args.eth_ucy / "students001.txt").is_file():
             ap.error(f"--eth-ucy {args.eth_ucy}: no ETH/UCY scene files there")
+        check_clip_shape(ap, args)
         sim_table(sim_rows(args))
         return
     if args.timing:

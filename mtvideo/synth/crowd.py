@@ -34,6 +34,16 @@ STANDING_FRACTION = 0.1
 
 
 @dataclass(frozen=True)
+class Motion:
+    """How much the crowd moves: the share of people who stand still for their whole window,
+    and a factor on every walker's displacement from where the window starts (below 1: slow
+    walkers, real turns and stops kept). The defaults are the generalization test's crowd."""
+
+    standing_fraction: float = STANDING_FRACTION
+    speed_scale: float = 1.0
+
+
+@dataclass(frozen=True)
 class CrowdCamera:
     """One simulated static camera and the size of its crowd."""
 
@@ -84,11 +94,14 @@ def _standing(rng: np.random.Generator, n: int, steps: int) -> np.ndarray:
 
 
 def _windows(
-    rng: np.random.Generator, pool: TrackPool, n: int, steps: int, dt: float
+    rng: np.random.Generator, pool: TrackPool, n: int, steps: int, dt: float, motion: Motion
 ) -> list[Track]:
-    """``n`` motions of ``steps`` positions as tracks (real windows, some standers)."""
+    """``n`` motions of ``steps`` positions as tracks (real windows, some standers; the walks
+    slowed by ``motion.speed_scale`` about their first position)."""
     xy, _ = pool.sample(rng, n, steps, dt)
-    stand = rng.random(n) < STANDING_FRACTION
+    if motion.speed_scale != 1.0:
+        xy = xy[:, :1] + motion.speed_scale * (xy - xy[:, :1])
+    stand = rng.random(n) < motion.standing_fraction
     xy[stand] = xy[stand, :1] + _standing(rng, int(stand.sum()), steps)
     t = np.arange(steps) * dt
     return [Track("crowd", i, 0, t, xy[i]) for i in range(n)]
@@ -102,6 +115,7 @@ def _detect(
     fps: float,
     noise: NoiseModel,
     child_fraction: float,
+    motion: Motion,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Keypoints (m, steps, 17, 3) of candidate people on their own windows, and statures."""
     camera = cam.camera()
@@ -123,8 +137,8 @@ def _detect(
         cam_center=np.broadcast_to(camera.center_world, (m, steps, 3)).copy(),
         kind=np.full(m, 3),
     )
-    motion = TrackPool(_windows(rng, pool, m, steps, 1.0 / fps), (steps - 1) / fps)
-    arrays, keep = simulate(rng, m, settings, motion, cameras=cams)
+    walks = TrackPool(_windows(rng, pool, m, steps, 1.0 / fps, motion), (steps - 1) / fps)
+    arrays, keep = simulate(rng, m, settings, walks, cameras=cams)
     return arrays["keypoints"][keep], arrays["box_size"][keep, 0]
 
 
@@ -152,10 +166,12 @@ def real_crowd(
     fps: float = 2.0,
     noise: NoiseModel | None = None,
     child_fraction: float = 0.15,
+    motion: Motion | None = None,
 ) -> Crowd | None:
     """``cam.n_people`` real walkers, each in view for :data:`VISIBLE_S` of the ``frames``-frame
-    clip from a random start; None when the camera cannot see that many whole people (a steep
-    camera so low that adults do not fit in its view)."""
+    clip from a random start (``motion``: how many stand, how slowly the others walk); None when
+    the camera cannot see that many whole people (a steep camera so low that adults do not fit
+    in its view)."""
     steps = min(frames, round(VISIBLE_S * fps))
     pool = track_pool(str(eth_ucy), (steps - 1) / fps)
     found: list[np.ndarray] = []
@@ -163,7 +179,9 @@ def real_crowd(
     for _ in range(8):
         if sum(len(k) for k in found) >= cam.n_people:
             break
-        kps, h = _detect(rng, cam, pool, steps, fps, noise or NoiseModel(), child_fraction)
+        kps, h = _detect(
+            rng, cam, pool, steps, fps, noise or NoiseModel(), child_fraction, motion or Motion()
+        )
         found.append(kps)
         statures.append(h)
     kps = np.concatenate(found)[: cam.n_people]
