@@ -137,7 +137,8 @@ def _detect(
         cam_center=np.broadcast_to(camera.center_world, (m, steps, 3)).copy(),
         kind=np.full(m, 3),
     )
-    walks = TrackPool(_windows(rng, pool, m, steps, 1.0 / fps, motion), (steps - 1) / fps)
+    dt = 1.0 / fps  # the span as the windows' own times give it (29 / 7 > 29 * (1 / 7))
+    walks = TrackPool(_windows(rng, pool, m, steps, dt, motion), (steps - 1) * dt)
     arrays, keep = simulate(rng, m, settings, walks, cameras=cams)
     return arrays["keypoints"][keep], arrays["box_size"][keep, 0]
 
