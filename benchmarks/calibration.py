@@ -390,6 +390,7 @@ def _sim_case(job: tuple) -> dict:
         row["truth"] = truth
         row["solver_steps"] = res.extra.get("solver_steps")
         row["solver_converged"] = res.extra.get("solver_converged")
+        row["track_s"] = res.extra.get("track_seconds")
     return row
 
 
@@ -635,12 +636,14 @@ def main() -> None:
         help="--sim: offset each camera's principal point from the image centre by this "
         "spread (share of the width and of the height; real calibrations: a few per cent)",
     )
-    ap.add_argument("--fit-intervals", type=Path, help="refit INTERVAL_WIDENING on --jsonl rows")
+    ap.add_argument("--fit-intervals", type=Path, nargs="+",
+                    help="refit INTERVAL_WIDENING and SHORT_TRACK_S on --jsonl rows")  # fmt: skip
     args = ap.parse_args()
     if args.fit_intervals:
         from calibration_intervals import fit_intervals
 
-        fit_intervals([json.loads(line) for line in args.fit_intervals.read_text().splitlines()])
+        fit_intervals([json.loads(line) for path in args.fit_intervals
+                       for line in path.read_text().splitlines() if line])  # fmt: skip
         return
     if args.table:
         sim_table([json.loads(line) for line in args.table.read_text().splitlines() if line])

@@ -5,6 +5,11 @@ the reported spread (``sd_*``, already widened by ``selfcal.INTERVAL_WIDENING``)
 The widening that makes the 68 % interval (estimate ± spread) hold the truth 68 % of the time on
 those cameras is the current one times the 68th percentile of |error| / spread. Fit it on seeds
 other than 0 and check it with ``--table`` on a seed-0 run.
+
+Several files may be given (runs of different clip lengths, ``--frames F --fps R``): the short
+tracks' term ``selfcal.SHORT_TRACK_S`` is refitted on all of them together, the one ``T0`` whose
+widening ``sqrt(1 + (T0 / T)²)`` brings the coverage of every quantity nearest 68 % in every band
+of the people's seen seconds ``T`` (rows' ``track_s``).
 """
 
 from __future__ import annotations
@@ -13,7 +18,12 @@ import math
 
 import numpy as np
 
-from mtvideo.calibration.selfcal import INTERVAL_WIDENING
+from mtvideo.calibration.selfcal import INTERVAL_WIDENING, SHORT_TRACK_S
+
+#: Bands of the seconds the people are seen (rows' ``track_s``) for the short tracks' refit.
+TRACK_BANDS_S = ((0.0, 2.5), (2.5, 6.0), (6.0, math.inf))
+#: The candidate ``T0`` (seconds) of that refit.
+TRACK_GRID_S = np.round(np.arange(0.0, 2.01, 0.05), 2)
 
 #: Quantities whose widening is refitted (the rows' ``SIM_QUANTITIES``).
 FITTED = ("hfov_deg", "height_m", "pitch_deg")
@@ -28,6 +38,41 @@ def _ratios(rows: list[dict], key: str) -> np.ndarray:
         if r["ok"] and truth is not None and est is not None and sd:
             out.append(abs(est - truth) / sd)
     return np.asarray(out)
+
+
+def _widening(t0: float, seconds: np.ndarray) -> np.ndarray:
+    """``selfcal.short_track_widening`` for an array of seen seconds (NaN: nobody moves)."""
+    return np.where(np.isfinite(seconds), np.sqrt(1.0 + (t0 / np.maximum(seconds, 1e-3)) ** 2), 1.0)
+
+
+def fit_short_tracks(rows: list[dict]) -> None:
+    """Print the coverage per band of seen seconds and quantity now, and the ``T0`` that brings
+    them all nearest 68 % (least squares over bands and quantities), with its coverage."""
+    ok = [r for r in rows if r["ok"] and r.get("truth")]
+    seconds = np.array([math.nan if r.get("track_s") is None else r["track_s"] for r in ok])
+    if not len(ok) or not np.isfinite(seconds).any():
+        print("\nno rows with track_s: the short tracks' term is not refitted")
+        return
+    # |error| / spread without the current short-track widening
+    z = {k: np.array([abs(r[f"est_{k}"] - r["truth"][k]) / r[f"sd_{k}"] for r in ok])
+         * _widening(SHORT_TRACK_S, seconds) for k in FITTED}  # fmt: skip
+    bands = [(lo, hi, (seconds >= lo) & (seconds < hi)) for lo, hi in TRACK_BANDS_S]
+    bands = [b for b in bands if b[2].sum()]
+
+    def coverage(t0: float) -> dict[tuple[str, float], float]:
+        w = _widening(t0, seconds)
+        return {(k, lo): float(np.mean(z[k][sel] / w[sel] <= 1.0)) for k in FITTED
+                for lo, _, sel in bands}  # fmt: skip
+
+    cost = [sum((c - 0.68) ** 2 for c in coverage(t).values()) for t in TRACK_GRID_S]
+    best = float(TRACK_GRID_S[int(np.argmin(cost))])
+    print(f"\nshort tracks: SHORT_TRACK_S now {SHORT_TRACK_S:g} s, refitted {best:g} s")
+    print("| seen seconds | cameras | in 68 % without (FOV / height / pitch) | now | refitted |")
+    print("|---|---|---|---|---|")
+    runs = [coverage(0.0), coverage(SHORT_TRACK_S), coverage(best)]
+    for lo, hi, sel in bands:
+        cells = [" / ".join(f"{100 * c[(k, lo)]:.0f} %" for k in FITTED) for c in runs]
+        print(f"| {lo:g}–{hi:g} s | {int(sel.sum())} | {' | '.join(cells)} |")
 
 
 def fit_intervals(rows: list[dict]) -> None:
@@ -49,6 +94,7 @@ def fit_intervals(rows: list[dict]) -> None:
             new = now * float(np.percentile(z, 68))
             print(f"| {key} | {label} | {len(z)} | {100 * np.mean(z <= 1):.0f} % | {now:.3g} | "
                   f"{new:.3g} |")  # fmt: skip
+    fit_short_tracks(rows)
     if not any(len(_ratios(rows, k)) for k in FITTED):
         print("no calibrated rows with spreads (rows from before est_*/sd_* were recorded?)")
     print(f"\n{sum(r['ok'] for r in rows)} of {len(rows)} cameras calibrated; "

@@ -77,6 +77,15 @@ MODEL_ERROR_FLOOR = {
     "pitch_deg": (0.4, 0.0),
     "roll_deg": (0.3, 0.0),
 }
+#: Seconds (``T0``) in the widening ``sqrt(1 + (T0 / T)²)`` of every spread, where ``T`` is
+#: how long the people who move are seen (the median of their tracks' spans, :func:`track_seconds`):
+#: the linearised bootstrap over people sees their scatter, not what short tracks leave
+#: undetermined for all of them, and on 12-frame clips at 7 fps (1.6 s) its pitch intervals held
+#: the truth 58 % of the time. Fitted on seed 1 of ``benchmarks/calibration.py --sim`` with
+#: 12- and 30-frame clips at 7 fps and the default 40 frames at 2 fps (``--fit-intervals``,
+#: docs/calibration.md step 6); seed 0 is the check. It widens 7.5 s tracks (the default
+#: test's) by 0.6 % and a 1.6 s clip's spreads by 14 %.
+SHORT_TRACK_S = 0.85
 #: Fields of view (degrees) outside which the estimate is taken as unknown (search edges).
 HFOV_LIMITS = (12.0, 140.0)
 
@@ -141,13 +150,14 @@ def self_calibrate(
     est = quantities(fit.focal_px, fit.height_m, fit.pitch_rad, fit.roll_rad, width, fit.k1)
     reps = _replicates(fit, width, bootstrap, rng)
     sys_h = est["height_m"] * STATURE_MEAN_SD_M / stature_m
-    spread, interval = _summaries(est, reps, used.n_tracks, sys_h)
-    extra = {"fit": fit, "solver_steps": list(fit.solver_steps),
-             "solver_converged": fit.converged, **_verticals(fit, segments, size)}  # fmt: skip
+    seen_s = track_seconds(used)
+    spread, interval = _summaries(est, reps, used.n_tracks, sys_h, seen_s)
+    extra = {"fit": fit, "solver_steps": list(fit.solver_steps), "solver_converged": fit.converged,
+             "track_seconds": seen_s, **_verticals(fit, segments, size)}  # fmt: skip
     if ground_distance is not None and _unknown_focal(est, spread) is None:
         # the scale from the ground, not from the statures
         est, reps, info = anchor(est, reps, size, ground_distance)
-        spread, interval = _summaries(est, reps, used.n_tracks, 0.0)
+        spread, interval = _summaries(est, reps, used.n_tracks, 0.0, seen_s)
         extra.update(info)
     common = {**base, "spread": spread, "interval": interval, "n_people": used.n_tracks,
               "n_observations": len(used), "n_static": n_static, "rms_px": fit.rms_px,
@@ -249,19 +259,38 @@ def _replicates(fit: Fit, width: int, n: int, rng: np.random.Generator) -> list[
     ]
 
 
+def track_seconds(obs: Observations) -> float | None:
+    """How long the people who move are seen: the median over the tracks of more than one
+    observation of their first-to-last span (seconds); None when nobody moves (the standers
+    are one observation each, :func:`~mtvideo.calibration.observations.collapse_static`)."""
+    spans = []
+    for t in range(obs.n_tracks):
+        times = obs.time_s[obs.track == t]
+        if len(times) > 1:
+            spans.append(float(times.max() - times.min()))
+    return float(np.median(spans)) if spans else None
+
+
+def short_track_widening(seconds: float | None) -> float:
+    """The factor :data:`SHORT_TRACK_S` puts on every spread for tracks seen ``seconds``."""
+    if seconds is None:
+        return 1.0
+    return math.sqrt(1.0 + (SHORT_TRACK_S / max(seconds, 1e-3)) ** 2)
+
+
 def _summaries(
-    est: dict, reps: list[dict], n_people: int, height_sys_m: float
+    est: dict, reps: list[dict], n_people: int, height_sys_m: float, seen_s: float | None
 ) -> tuple[dict, dict]:
     """Standard deviations and 68 % intervals (``est`` ± one of them): the replicates' spread,
     for the height with the crowd's systematic stature error (``height_sys_m``) added, and the
     model's floor (:data:`MODEL_ERROR_FLOOR`), widened
     for few people (Student's t with ``n_people - 1`` degrees of freedom, and the cluster
-    correction ``n/(n-1)``) and by :data:`INTERVAL_WIDENING` for what the linearised bootstrap
-    does not see."""
+    correction ``n/(n-1)``), for short tracks (``seen_s``, :data:`SHORT_TRACK_S`) and by
+    :data:`INTERVAL_WIDENING` for what the linearised bootstrap does not see."""
     spread: dict[str, float | None] = {}
     interval: dict[str, list[float] | None] = {}
     n = max(n_people, 2)
-    few = float(stdtrit(n - 1, 0.84)) * math.sqrt(n / (n - 1))
+    few = float(stdtrit(n - 1, 0.84)) * math.sqrt(n / (n - 1)) * short_track_widening(seen_s)
     for k in QUANTITIES:
         if len(reps) < 5:
             spread[k], interval[k] = None, None
