@@ -65,6 +65,7 @@ sys.path.insert(0, str(ROOT))
 
 from mtvideo.calibration import self_calibrate, simple_pose_of  # noqa: E402
 from mtvideo.calibration.geometry import hfov_from_focal  # noqa: E402
+from mtvideo.calibration.selfcal import short_track_widening  # noqa: E402
 from mtvideo.synth.crowd import STANDING_FRACTION  # noqa: E402
 from mtvideo.synth.simulated_crowd import simulated_crowd  # noqa: E402
 
@@ -391,6 +392,7 @@ def _sim_case(job: tuple) -> dict:
         row["solver_steps"] = res.extra.get("solver_steps")
         row["solver_converged"] = res.extra.get("solver_converged")
         row["track_s"] = res.extra.get("track_seconds")
+        row["track_widening"] = short_track_widening(row["track_s"])
     return row
 
 

@@ -53,9 +53,11 @@ def fit_short_tracks(rows: list[dict]) -> None:
     if not len(ok) or not np.isfinite(seconds).any():
         print("\nno rows with track_s: the short tracks' term is not refitted")
         return
-    # |error| / spread without the current short-track widening
-    z = {k: np.array([abs(r[f"est_{k}"] - r["truth"][k]) / r[f"sd_{k}"] for r in ok])
-         * _widening(SHORT_TRACK_S, seconds) for k in FITTED}  # fmt: skip
+    # |error| / spread without the short-track widening the rows were run with
+    applied = np.array([r.get("track_widening") or 0.0 for r in ok])
+    applied = np.where(applied > 0, applied, _widening(SHORT_TRACK_S, seconds))
+    z = {k: np.array([abs(r[f"est_{k}"] - r["truth"][k]) / r[f"sd_{k}"] for r in ok]) * applied
+         for k in FITTED}  # fmt: skip
     bands = [(lo, hi, (seconds >= lo) & (seconds < hi)) for lo, hi in TRACK_BANDS_S]
     bands = [b for b in bands if b[2].sum()]
 
