@@ -9,7 +9,8 @@ other than 0 and check it with ``--table`` on a seed-0 run.
 Several files may be given (runs of different clip lengths, ``--frames F --fps R``): the short
 tracks' term ``selfcal.SHORT_TRACK_S`` is refitted on all of them together, the one ``T0`` whose
 widening ``sqrt(1 + (T0 / T)²)`` brings the coverage of every quantity nearest 68 % in every band
-of the people's seen seconds ``T`` (rows' ``track_s``).
+of the people's seen seconds ``T`` (rows' ``track_s``; least squares, each band weighed by its
+cameras).
 """
 
 from __future__ import annotations
@@ -47,7 +48,8 @@ def _widening(t0: float, seconds: np.ndarray) -> np.ndarray:
 
 def fit_short_tracks(rows: list[dict]) -> None:
     """Print the coverage per band of seen seconds and quantity now, and the ``T0`` that brings
-    them all nearest 68 % (least squares over bands and quantities), with its coverage."""
+    them all nearest 68 % (least squares over bands, weighed by their cameras, and quantities),
+    with its coverage."""
     ok = [r for r in rows if r["ok"] and r.get("truth")]
     seconds = np.array([math.nan if r.get("track_s") is None else r["track_s"] for r in ok])
     if not len(ok) or not np.isfinite(seconds).any():
@@ -61,20 +63,25 @@ def fit_short_tracks(rows: list[dict]) -> None:
     bands = [(lo, hi, (seconds >= lo) & (seconds < hi)) for lo, hi in TRACK_BANDS_S]
     bands = [b for b in bands if b[2].sum()]
 
-    def coverage(t0: float) -> dict[tuple[str, float], float]:
+    def coverage(t0: float) -> dict[tuple[str, int], float]:
         w = _widening(t0, seconds)
-        return {(k, lo): float(np.mean(z[k][sel] / w[sel] <= 1.0)) for k in FITTED
-                for lo, _, sel in bands}  # fmt: skip
+        return {(k, j): float(np.mean(z[k][sel] / w[sel] <= 1.0)) for k in FITTED
+                for j, (_, _, sel) in enumerate(bands)}  # fmt: skip
 
-    cost = [sum((c - 0.68) ** 2 for c in coverage(t).values()) for t in TRACK_GRID_S]
+    counts = [int(sel.sum()) for _, _, sel in bands]  # each band weighs by its cameras
+    cost = [sum(counts[j] * (c - 0.68) ** 2 for (_, j), c in coverage(t).items())
+            for t in TRACK_GRID_S]  # fmt: skip
     best = float(TRACK_GRID_S[int(np.argmin(cost))])
+    if len(bands) > 1:  # the table's last row: all of them together (not fitted on)
+        bands.append((0.0, math.inf, np.ones(len(ok), bool)))
     print(f"\nshort tracks: SHORT_TRACK_S now {SHORT_TRACK_S:g} s, refitted {best:g} s")
     print("| seen seconds | cameras | in 68 % without (FOV / height / pitch) | now | refitted |")
     print("|---|---|---|---|---|")
     runs = [coverage(0.0), coverage(SHORT_TRACK_S), coverage(best)]
-    for lo, hi, sel in bands:
-        cells = [" / ".join(f"{100 * c[(k, lo)]:.0f} %" for k in FITTED) for c in runs]
-        print(f"| {lo:g}–{hi:g} s | {int(sel.sum())} | {' | '.join(cells)} |")
+    for j, (lo, hi, sel) in enumerate(bands):
+        cells = [" / ".join(f"{100 * c[(k, j)]:.0f} %" for k in FITTED) for c in runs]
+        label = "all" if lo == 0.0 and hi == math.inf else f"{lo:g}–{hi:g} s"
+        print(f"| {label} | {int(sel.sum())} | {' | '.join(cells)} |")
 
 
 def fit_intervals(rows: list[dict]) -> None:
