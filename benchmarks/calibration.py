@@ -18,6 +18,10 @@ docs/calibration.md.
     python benchmarks/calibration.py ... --k1-max 0.05          # refit: the largest fitted k1
     python benchmarks/calibration.py --sim 200 [--people 5-40] [--level 20] [--workers 2]
                                                                 # the generalization test
+    python benchmarks/calibration.py --sim 100 --level 0 --frames 12 --fps 7 [--people 5-8]
+                                     [--standing 0.5 --speed-scale 0.2]
+                                                                # ... short clips, few people,
+                                                                # people who barely move
     python benchmarks/calibration.py --sim 80 ... --scene-lines [vertical|all] [--principal-sd 0.03]
                                                                 # ... with a scene of edges
     python benchmarks/calibration.py --clip --poses FILE --scene-lines vertical
@@ -36,7 +40,11 @@ cameras of the issue's mix (FOV 30–90°, height 3–15 m, pitch 5–45°, roll
 of the 40 frames at 2 fps; cameras run in a pool of ``--workers`` processes (at most 2). Each
 camera's crowd and fit depend on ``--seed`` and its index only, not on the workers. It prints the
 error medians / p90, the 68 % interval coverage and the fallbacks, and ``--jsonl FILE`` keeps the
-per-camera rows (``--table FILE`` prints the table again from them).
+per-camera rows (``--table FILE`` prints the table again from them). ``--frames`` and ``--fps``
+set the clips' length and rate (a person is in view for 8 s or the whole clip), ``--standing``
+the share of people who stand still and ``--speed-scale`` a factor on the others' walks
+(:class:`mtvideo.synth.crowd.Motion`); ``--fit-intervals F1 F2 ...`` refits the intervals'
+widening and the short tracks' term on such rows.
 ``--scene-lines`` gives every ``--sim`` camera a scene of straight edges
 (:mod:`mtvideo.synth.scene_lines`, a generator of its own: the same cameras and crowds) and
 ``--principal-sd`` moves each camera's principal point off the image centre (the
