@@ -217,7 +217,6 @@ def _people_sample(video, poses, pose, checkpoint, device, fps, start, end, fram
 
     with open_video(video, fps=fps, start_s=start, end_s=end) as reader:
         expected = max(1, reader.expected_frames())
-        wanted = set(sample_indices(expected, frames, reader.fps).tolist())
         size = reader.size
         backdrop = Backdrop(expected)
 
@@ -241,6 +240,7 @@ def _people_sample(video, poses, pose, checkpoint, device, fps, start, end, fram
         from mtvideo.pose.select import select_estimator
 
         selection = select_estimator(pose, device=device, checkpoint=checkpoint)
+        wanted = set(sample_indices(expected, frames, reader.fps).tolist())
         out, best_image, best_n = [], None, -1
         with progress_bar(transient=True) as bar:
             task = bar.add_task(f"poses ({selection.name})", total=len(wanted))
@@ -261,6 +261,7 @@ def _people_sample(video, poses, pose, checkpoint, device, fps, start, end, fram
 def _poses_in_range(poses: Path, rate: float, start, end, frames: int) -> list:
     """(time_s, people, index) of up to ``frames`` frames of a poses file spread over the
     range, as :func:`_people_sample` takes them."""
+    from mtvideo.calibration.frame_sample import sample_indices
     from mtvideo.pose.jsonio import read_poses
 
     lo = -math.inf if start is None else start
@@ -272,8 +273,6 @@ def _poses_in_range(poses: Path, rate: float, start, end, frames: int) -> list:
             sample.append((t, f.people, f.index))
     if not sample:
         raise InputError("no frames of the poses file lie in the selected range", poses)
-    from mtvideo.calibration.frame_sample import sample_indices
-
     return [sample[i] for i in sample_indices(len(sample), frames, rate)]
 
 

@@ -171,10 +171,12 @@ def choose_camera(
     clock: AnalysisClock,
     total: int,
     progress: Callable[[int, int], None] | None = None,
+    stage: Callable[[str], None] | None = None,
 ) -> tuple[Camera, dict[str, Any], PoseSource]:
     """The camera file when given; else the camera estimated from the people (unless switched
     off), else the documented default. Returns the camera, what to add to its description and
-    the pose source for the main pass (``progress`` sees the self-calibration's pass)."""
+    the pose source for the main pass (``stage("calibration")`` announces the
+    self-calibration's pass, which ``progress`` then follows)."""
     size = reader.size
     cam = settings.camera
     if cam.ground_distance is not None and (cam.file is not None or not cam.self_calibration):
@@ -193,6 +195,8 @@ def choose_camera(
         window.warn_skipped = False  # the main pass warns once
         probe = AnalysisClock(reader.fps, settings.analysis_fps)
         analysed = total if clock.every else math.ceil(total * clock.fps / reader.fps)
+        if stage is not None:
+            stage("calibration")
         return calibrated_camera(settings, window, source, probe.take, analysed, progress)
     return Camera.default(size, cam.hfov_deg, cam.height_m), {}, source
 
@@ -290,9 +294,9 @@ def process_video(
     models = models or Models.load(settings)
     source = pose_source(models, settings, reader)
     clock = AnalysisClock(reader.fps, settings.analysis_fps)
-    if settings.camera.file is None and settings.camera.self_calibration and stage is not None:
-        stage("calibration")
-    camera, camera_info, source = choose_camera(settings, reader, source, clock, total, progress)
+    camera, camera_info, source = choose_camera(
+        settings, reader, source, clock, total, progress, stage
+    )
     with contextlib.closing(source) if hasattr(source, "close") else contextlib.nullcontext():
         if stage is not None:
             stage("main")

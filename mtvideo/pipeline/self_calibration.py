@@ -14,7 +14,7 @@ import logging
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from mtvideo.camera import Camera, estimate_spread
 from mtvideo.pipeline.background import ReadAhead, quick_gil_handover
@@ -23,6 +23,9 @@ from mtvideo.pipeline.pose_spill import PoseSpill, SpilledPoses
 from mtvideo.pipeline.settings import ProcessSettings
 from mtvideo.pose.types import Person
 from mtvideo.video import VideoReader
+
+if TYPE_CHECKING:  # imported when the pass runs: SciPy comes with it
+    from mtvideo.calibration.observation_stream import ObservationStream
 
 log = logging.getLogger(__name__)
 
@@ -40,7 +43,7 @@ class Gathered:
     """What the calibration pass collected: the people's observations, the spilled people, and
     what it cost."""
 
-    stream: Any  # ObservationStream
+    stream: ObservationStream
     spill: PoseSpill
     pose_s: float  # the pose source's time (the main pass's, done early)
     stream_cpu_s: float  # turning the people into observations (the fit's)
