@@ -173,3 +173,26 @@ def test_a_pinhole_fit_with_scene_lines_has_its_bootstrap(crowds, monkeypatch):
     res = self_calibrate(crowd.frames, crowd.image_size, bootstrap=20, lines=lines)
     assert res.extra["scene_lines"]["vertical"] > 0
     assert res.spread["hfov_deg"] > 0 and res.estimate["k1"] == 0.0
+
+
+def test_vertical_edges_batched_jacobian_matches_central_differences():
+    """The vertical edges' Jacobian, its perturbed cameras evaluated in one batch, is the
+    central difference of the block's own residuals column by column, the lens's included, and
+    zero elsewhere."""
+    from types import SimpleNamespace
+
+    from mtvideo.calibration.scene_lines import VerticalLines, central_differences
+
+    seg = scene_segments(np.random.default_rng(3), CAM.camera(), 15, 0, 0)
+    f, pitch, roll = _simple(CAM)
+    x = np.array([math.log(1.05 * f), pitch + 0.01, roll - 0.01, 0.0, 0.0, CAM.k1 + 0.03])
+    prob = SimpleNamespace(x_start=x, image_size=CAM.image_size, k1_start=CAM.k1, n_lens=1,
+                           _lens_col=5, k1=lambda z: float(z[5]))  # fmt: skip
+    block = VerticalLines(seg, prob)
+    assert block.n_units >= 8
+    batched = block.jacobian(prob, x).toarray()
+    plain = central_differences(lambda z: block.residuals(prob, z), x, [0, 1, 2, 5]).toarray()
+    assert batched.shape == (block.n_units, len(x))
+    np.testing.assert_allclose(batched, plain, rtol=1e-7, atol=1e-9)
+    assert np.abs(batched[:, [0, 1, 2, 5]]).min(axis=0).max() > 0
+    assert not batched[:, [3, 4]].any()

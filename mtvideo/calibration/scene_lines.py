@@ -77,7 +77,8 @@ def undistort(xd: np.ndarray, yd: np.ndarray, k1: float) -> tuple[np.ndarray, np
     back beyond ``r² = -1/(3 k1)``; a point past its fold maps to the fold."""
     rd = np.hypot(xd, yd)
     r = rd.copy()
-    fold = math.sqrt(-1.0 / (3.0 * k1)) if k1 < 0 else math.inf
+    k1 = np.asarray(k1, np.float64)  # a number, or one per row of a batch (P, 1)
+    fold = np.where(k1 < 0, np.sqrt(-1.0 / (3.0 * np.minimum(k1, -1e-300))), np.inf)
     with np.errstate(over="ignore", invalid="ignore"):
         for _ in range(8):
             slope = np.maximum(1.0 + 3.0 * k1 * r * r, 1e-6)
@@ -91,18 +92,31 @@ def vertical_offsets(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Each segment's first endpoint's distance (undistorted pixels) from the line through its
     midpoint and the vertical vanishing point of the camera, and the segment's length (pixels)."""
+    up = rotations(pitch, roll)[2]  # world up in camera coordinates: the vanishing point
+    dist, length = batch_offsets(seg, image_size, np.array([focal]), up[None], np.array([k1]))
+    return dist[0], length[0]
+
+
+def batch_offsets(
+    seg: np.ndarray, image_size: tuple[int, int], focal: np.ndarray, up: np.ndarray, k1: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`vertical_offsets` for P cameras at once (focal (P,), up (P, 3): the world's up in
+    each camera's coordinates, k1 (P,)): (P, K) offsets and lengths. One call for all the
+    perturbed cameras of a numerical Jacobian, where the segments are too few to amortise
+    NumPy's per-call cost."""
     cx, cy = image_size[0] / 2, image_size[1] / 2
+    f, k = focal[:, None], k1[:, None]
     ends = []
     for a in (0, 2):
-        ends.append(undistort((seg[:, a] - cx) / focal, (seg[:, a + 1] - cy) / focal, k1))
+        ends.append(undistort((seg[None, :, a] - cx) / f, (seg[None, :, a + 1] - cy) / f, k))
     (x1, y1), (x2, y2) = ends
-    up = rotations(pitch, roll)[2]  # world up in camera coordinates: the vanishing point
+    ux, uy, uz = up[:, 0, None], up[:, 1, None], up[:, 2, None]
     mx, my = (x1 + x2) / 2, (y1 + y2) / 2
     # the line through (mx, my, 1) and the vanishing point, and the endpoint's distance from it
-    lx, ly = my * up[2] - up[1], up[0] - mx * up[2]
-    lz = mx * up[1] - my * up[0]
+    lx, ly = my * uz - uy, ux - mx * uz
+    lz = mx * uy - my * ux
     dist = (lx * x1 + ly * y1 + lz) / np.maximum(np.hypot(lx, ly), 1e-300)
-    return dist * focal, focal * np.hypot(x2 - x1, y2 - y1)
+    return dist * f, f * np.hypot(x2 - x1, y2 - y1)
 
 
 def select_vertical(
@@ -158,21 +172,23 @@ def central_differences(fun, x: np.ndarray, columns: list[int]) -> csr_matrix:
     """The Jacobian (m, len(x)) of ``fun`` (m residuals) in the few ``columns`` it depends on,
     by central differences: a block of a handful of global parameters, where two evaluations
     per column cost less than an analytic derivative is worth."""
-    m = len(fun(x))
-    rows, cols, vals = [], [], []
+    vals = []
     for c in columns:
         h = 1e-6 * max(1.0, abs(x[c]))
         up, down = x.copy(), x.copy()
         up[c] += h
         down[c] -= h
-        rows.append(np.arange(m))
-        cols.append(np.full(m, c))
         vals.append((fun(up) - fun(down)) / (2 * h))
-    if not rows or not m:
-        return csr_matrix((m, len(x)))
-    return csr_matrix(
-        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(m, len(x))
-    )
+    return _column_block(vals, columns, len(fun(x)) if not vals else len(vals[0]), len(x))
+
+
+def _column_block(vals: list[np.ndarray], columns: list[int], m: int, n: int) -> csr_matrix:
+    """The sparse (m, n) Jacobian whose ``columns`` hold ``vals`` (each (m,))."""
+    if not vals or not m:
+        return csr_matrix((m, n))
+    rows = np.tile(np.arange(m), len(columns))
+    cols = np.repeat(np.asarray(columns), m)
+    return csr_matrix((np.concatenate(vals), (rows, cols)), shape=(m, n))
 
 
 class GlobalBlock:
@@ -203,11 +219,27 @@ class VerticalLines(GlobalBlock):
         self._cols = [0, 1, 2] + ([prob._lens_col] if prob.n_lens else [])
 
     def _scaled(self, prob, x: np.ndarray) -> np.ndarray:
-        off, length = vertical_offsets(
-            self.seg, prob.image_size, math.exp(x[0]), x[1], x[2], prob.k1(x)
-        )
+        return self._scaled_batch(prob, x[None])[0]
+
+    def _scaled_batch(self, prob, xs: np.ndarray) -> np.ndarray:
+        """(P, K) the residuals under each of the P parameter vectors ``xs``."""
+        up = np.array([rotations(z[1], z[2])[2] for z in xs])
+        k1 = np.array([prob.k1(z) for z in xs])
+        off, length = batch_offsets(self.seg, prob.image_size, np.exp(xs[:, 0]), up, k1)
         spread = np.hypot(ENDPOINT_SD_PX, math.radians(EDGE_SD_DEG) * length / 2)
         return SATURATION * np.tanh(off / spread / SATURATION)
+
+    def jacobian(self, prob, x: np.ndarray) -> csr_matrix:
+        """Central differences as :func:`central_differences`, the perturbed cameras in one
+        batch."""
+        steps = np.array([1e-6 * max(1.0, abs(x[c])) for c in self._cols])
+        xs = np.repeat(x[None], 2 * len(self._cols), axis=0)
+        for j, (c, h) in enumerate(zip(self._cols, steps, strict=True)):
+            xs[2 * j, c] += h
+            xs[2 * j + 1, c] -= h
+        r = self._scaled_batch(prob, xs)
+        vals = list((r[0::2] - r[1::2]) / (2 * steps[:, None]))
+        return _column_block(vals, self._cols, self.n_units, len(x))
 
     def clusters(self, prob, first_unit: int) -> np.ndarray:
         del prob
