@@ -158,9 +158,9 @@ def summary(rows: list[dict]) -> None:
         )
 
 
-def clip_segments(frames: list) -> np.ndarray:
-    """The scene's segments as the pipeline finds them: the median of grey frames spread over
-    the cut (``frames`` of ``(time_s, people)`` at the clip's 7 fps)."""
+def clip_backdrop(frames: list):
+    """The grey frames the pipeline keeps for the scene-lines cue, spread over the cut
+    (``frames`` of ``(time_s, people)`` at the clip's 7 fps): a ``Backdrop``."""
     from mtvideo.calibration.scene_lines import Backdrop
     from mtvideo.video import open_video
 
@@ -170,7 +170,13 @@ def clip_segments(frames: list) -> np.ndarray:
         for frame in reader:
             if frame.index in in_cut:
                 backdrop.offer(in_cut[frame.index], frame.image)
-    return backdrop.segments()
+    return backdrop
+
+
+def clip_segments(frames: list) -> np.ndarray:
+    """The scene's segments as the pipeline finds them: those of the median of the cut's
+    backdrop (:func:`clip_backdrop`)."""
+    return clip_backdrop(frames).segments()
 
 
 def clip(poses: Path, bootstrap: int, scene_lines: str = "") -> None:
@@ -224,33 +230,39 @@ def timing(poses: Path | None, seed: int) -> None:
     """CPU seconds of one ``self_calibrate`` (default bootstrap) on 40- and 600-frame clips:
     simulated crowds (20 people, 7 fps), and with ``--poses`` the example clip's first 40
     frames and its 150 frames looped to 600 (times continued); each with the steady-walking
-    cue and without (``people.USE_MOTION``), in the same run."""
+    cue and without (``people.USE_MOTION``), in the same run. The clip's cases read its scene's
+    edges as ``process`` does by default: the CPU of the median frame and of its segments is
+    counted with the fit's (the frames' decoding is the video stage's)."""
     from mtvideo.calibration import people
 
     cases = []
     for frames in (40, 600):
         crowd = simulated_crowd(np.random.default_rng(seed), 7.0, 16.5, 3.0, 36.0, 20, frames, 7.0)
-        cases.append((f"simulated, 20 people, {frames} frames", crowd.frames, crowd.image_size))
+        cases.append((f"simulated, 20 people, {frames} frames", crowd.frames, crowd.image_size,
+                      None))  # fmt: skip
     if poses is not None:
         from mtvideo.pose.jsonio import read_poses
 
         clip = [(f.time_s, f.people) for f in read_poses(poses)]
         span = len(clip) / 7.0
         looped = [(t + k * span, p) for k in range(4) for t, p in clip]
-        cases.append(("example clip, first 40 frames", clip[:40], (768, 576)))
-        cases.append((f"example clip looped, {len(looped)} frames", looped, (768, 576)))
+        cases.append(("example clip, first 40 frames", clip[:40], (768, 576),
+                      clip_backdrop(clip[:40])))  # fmt: skip
+        cases.append((f"example clip looped, {len(looped)} frames", looped, (768, 576),
+                      clip_backdrop(clip)))  # fmt: skip
     print(
         "| clip | observations used | CPU s without motion | CPU s with motion "
         "| ok without / with |"
     )
     print("|---|---|---|---|---|")
     setting = people.USE_MOTION
-    for label, frames, size in cases:
+    for label, frames, size, backdrop in cases:
         cpu, ok = [], []
         for use in (False, True):
             people.USE_MOTION = use
             t0 = time.process_time()
-            res = self_calibrate(frames, size)
+            lines = None if backdrop is None else backdrop.segments()
+            res = self_calibrate(frames, size, lines=lines)
             cpu.append(time.process_time() - t0)
             ok.append(res.ok)
         print(f"| {label} | {res.n_observations} | {cpu[0]:.2f} | {cpu[1]:.2f} | "

@@ -2,6 +2,7 @@
 ``mtvideo.pipeline.fusion.NET_WITH_ESTIMATED_CAMERA``, decided on the simulator.
 
     python benchmarks/feet_first.py [--cameras 120] [--seed 1] [--workers 2] [--fit-camera-share]
+                                    [--scene-lines] [--principal-sd 0.015]
 
 Each camera of the generalization test's mix (:func:`mtvideo.synth.crowd.draw_cameras`: FOV
 30–90°, height 3–15 m, pitch 5–45°, roll −5…5°, a barrel lens on half of them, 5–40 real ETH/UCY
@@ -200,7 +201,12 @@ def calibrated_crowd(job) -> tuple:
     from mtvideo.calibration import self_calibrate
     from mtvideo.synth.crowd import draw_cameras
 
-    index, seed, cam, eth_ucy = job
+    index, seed, cam, eth_ucy, *rest = job
+    with_lines = bool(rest and rest[0])
+    principal_sd = float(rest[1]) if len(rest) > 1 else 0.0
+    if principal_sd:  # as benchmarks/calibration.py --principal-sd: a generator of its own
+        offset = np.random.default_rng([seed, index, 11]).normal(0.0, principal_sd, 2)
+        cam = replace(cam, principal_offset=(float(offset[0]), float(offset[1])))
     if _MT is None:
         import torch
 
@@ -214,12 +220,21 @@ def calibrated_crowd(job) -> tuple:
     while crowd is None and redraws < 20:
         redraws += 1
         redraw = np.random.default_rng([seed, index, redraws])
-        cam = draw_cameras(redraw, 1, (cam.n_people,), True, 0.5)[0]
+        cam = replace(
+            draw_cameras(redraw, 1, (cam.n_people,), True, 0.5)[0],
+            principal_offset=cam.principal_offset,
+        )
         crowd, truth = crowd_with_truth(rng, cam, eth_ucy)
     row = {"index": index, "pitch": cam.pitch_deg, "people": cam.n_people, "k1": cam.k1}
     if crowd is None:
         return {**row, "ok": False, "reason": "no crowd in view"}, cam, None, {}, None, None
-    result = self_calibrate(crowd.frames, crowd.image_size, fps=2.0)
+    lines = None
+    if with_lines:  # a scene of its own generator, as benchmarks/calibration.py --sim draws it
+        from mtvideo.synth.scene_lines import scene_segments
+
+        line_rng = np.random.default_rng([seed, index, 7])
+        lines = scene_segments(line_rng, crowd.camera, n_vertical=int(line_rng.integers(0, 21)))
+    result = self_calibrate(crowd.frames, crowd.image_size, fps=2.0, lines=lines)
     row.update(ok=bool(result.ok), reason=result.reason)
     camera = estimated_camera(result, crowd.image_size) if result.ok else None
     return row, cam, crowd, truth, result, camera
@@ -345,6 +360,19 @@ def main() -> None:
         help="print the factor on the camera's share of loc_sigma_m that makes feet first's "
         "coverage 0.5 on this run (CAMERA_SHARE_SCALE)",
     )
+    ap.add_argument(
+        "--scene-lines",
+        action="store_true",
+        help="give every camera a scene of straight edges (0-20 vertical structures, "
+        "mtvideo.synth.scene_lines) that the self-calibration reads, as the pipeline does",
+    )
+    ap.add_argument(
+        "--principal-sd",
+        type=float,
+        default=0.0,
+        help="offset each camera's principal point from the image centre by this spread (share "
+        "of the width and of the height), as benchmarks/calibration.py --principal-sd does",
+    )
     args = ap.parse_args()
     if args.cameras < 1:
         ap.error(f"--cameras {args.cameras}: expected at least 1")
@@ -353,7 +381,8 @@ def main() -> None:
     from mtvideo.synth.crowd import draw_cameras
 
     cams = draw_cameras(np.random.default_rng(args.seed), args.cameras, (5, 40), False, 0.5)
-    jobs = [(i, args.seed, c, str(args.eth_ucy)) for i, c in enumerate(cams)]
+    jobs = [(i, args.seed, c, str(args.eth_ucy), args.scene_lines, args.principal_sd)
+            for i, c in enumerate(cams)]  # fmt: skip
     t0 = time.perf_counter()
     rows = []
     with ProcessPoolExecutor(max_workers=max(1, min(2, args.workers))) as pool:

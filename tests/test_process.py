@@ -17,6 +17,7 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
+from mtvideo.calibration.scene_lines import MIN_VERTICALS
 from mtvideo.cli import app
 from mtvideo.outputs.schema import BASE_COLUMNS, KEYPOINT_COLUMNS
 from mtvideo.video import probe_video
@@ -177,24 +178,23 @@ def test_without_a_camera_file_the_run_self_calibrates(self_calibrated_run):
     )
     df = _tracks(self_calibrated_run)
     assert (df["bev_y_m"] > 0).all() and (df["predicted"] == 1).any()
-    assert "scene_lines" not in calib  # the people alone, unless asked (--scene-lines)
+    # the building's edges in the median of a few frames join the people by default
+    assert calib["scene_lines"]["vertical"] >= MIN_VERTICALS, calib["scene_lines"]
     # every analysed frame's people, not a sample of them
     assert calib["n_frames"] == summary["analysis"]["frames"] == 150
 
 
 @pytest.mark.slow
-def test_scene_lines_read_the_buildings_edges(tmp_path, example_clip, poses_file):
-    """--scene-lines: the building's edges in the median of the sampled frames join the people
-    as evidence, and the summary says how many were taken as vertical."""
-    from mtvideo.calibration.scene_lines import MIN_VERTICALS
-
+def test_no_scene_lines_leaves_the_people_alone(tmp_path, example_clip, poses_file):
+    """--no-scene-lines: the self-calibration reads the people alone, and the summary has no
+    scene-lines entry."""
     result = run("process", str(example_clip), "--poses", str(poses_file), "--no-video",
-                 "--scene-lines", "--output", str(tmp_path))  # fmt: skip
+                 "--no-scene-lines", "--output", str(tmp_path))  # fmt: skip
     assert result.exit_code == 0, result.output
     calib = json.loads((tmp_path / "campus_walk.summary.json").read_text())["camera"][
         "self_calibration"
     ]
-    assert calib["ok"] and calib["scene_lines"]["vertical"] >= MIN_VERTICALS, calib
+    assert calib["ok"] and "scene_lines" not in calib, calib
 
 
 def test_dev_clip_snapshot_self_calibrated_scores(self_calibrated_run, example_camera, shared_data):
@@ -204,14 +204,13 @@ def test_dev_clip_snapshot_self_calibrated_scores(self_calibrated_run, example_c
     a change that makes today's run worse. The accuracy claims for footage the
     tool has not seen rest on the simulator (docs/calibration.md).
 
-    Snapshot of 2026-12-20, after the self-calibration was fed every analysed frame (it used
-    the people of every second frame of this clip, at most 100 frames of any video): BEV error
-    median 2.24 m, distance error 7.8 % (4.4 % from every second frame: this clip's nine people
-    pin the field of view down to ± 20 %, and the two samples land at +5.8 and +9.7 %, both
-    inside it), and MT's predictor 4 % behind constant velocity (2.62 / 2.51 m; the positions'
-    scale error, which a learned predictor inherits and constant velocity does not, is most of
-    it). Every frame was chosen on the simulator (benchmarks/calibration_streaming.py): a tie on
-    clips like this one, far better on long videos. The bounds leave about 10 % over that."""
+    Snapshot of 2026-12-20, with the scene's vertical edges on by default (a choice made on the
+    simulator at the pipeline's analysis rate, docs/calibration.md): BEV error median 2.08 m,
+    distance error 7.4 % (7.8 % and 2.24 m from the people alone, 4.4 % from every second frame:
+    this clip's nine people pin the field of view down to ± 20 %), and MT's predictor 4 % behind
+    constant velocity (2.51 / 2.41 m; the positions' scale error, which a learned predictor
+    inherits and constant velocity does not, is most of it). The bounds leave about 10 % over
+    that."""
     from mtvideo.camera import Camera
     from mtvideo.evaluation.gt3d import read_gt3d
     from mtvideo.evaluation.tracks_csv import read_tracks_csv
@@ -223,8 +222,8 @@ def test_dev_clip_snapshot_self_calibrated_scores(self_calibrated_run, example_c
         read_tracks_csv(self_calibrated_run / "campus_walk.tracks.csv"), gt, camera_truth=truth,
         tracking=False,
     )  # fmt: skip
-    assert res["distance_error"]["median_rel_pct"] <= 8.6, res["distance_error"]
-    assert res["bev_error_m"]["median"] <= 2.5, res["bev_error_m"]
+    assert res["distance_error"]["median_rel_pct"] <= 8.2, res["distance_error"]
+    assert res["bev_error_m"]["median"] <= 2.3, res["bev_error_m"]
     pred = res["prediction"]
     assert pred["tool"]["fde_m"] <= 1.08 * pred["cv"]["fde_m"], pred
 

@@ -61,7 +61,7 @@ def calibrate(
     ] = _SAMPLE_FRAMES,
     scene_lines: Annotated[
         bool, typer.Option(help="Also use the scene's vertical edges (walls, poles).")
-    ] = False,
+    ] = True,
     checkpoint: Annotated[
         str | None, typer.Option(help="OpenPifpaf checkpoint name/path or YOLO weights path.")
     ] = None,

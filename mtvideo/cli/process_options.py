@@ -153,8 +153,8 @@ PROCESS_OPTIONS: dict[str, dict[str, Any]] = {
     },
     "scene_lines": {
         "field": "camera.scene_lines",
-        "help": "Self-calibration: also use the scene's vertical edges (walls, poles; "
-        "default: the people alone).",
+        "help": "Self-calibration: also use the scene's vertical edges (walls, poles); "
+        "--no-scene-lines: the people alone.",
     },
     "analysis_fps": {
         "help": "Analyse frames at about this rate (0: every frame); the MP4 keeps every frame.",

@@ -135,8 +135,9 @@ class CameraSettings:
             (:mod:`mtvideo.calibration.ground_distance`).
         scene_lines: the self-calibration also reads the scene's vertical edges (walls,
             poles), from the median of a few frames (:mod:`mtvideo.calibration.scene_lines`);
-            off by default: it wins on the simulator and loses on the example clip, whose
-            principal point sits 8 % off centre (docs/calibration.md).
+            on by default: it wins on both simulator seeds at the pipeline's analysis rate,
+            with principal points off centre (docs/calibration.md); a scene without enough
+            agreeing edges leaves the people alone.
     """
 
     file: Path | None = None
@@ -145,7 +146,7 @@ class CameraSettings:
     hfov_deg: float = DEFAULT_HFOV_DEG
     height_m: float = DEFAULT_HEIGHT_M
     ground_distance: str | None = None
-    scene_lines: bool = False
+    scene_lines: bool = True
 
     def __post_init__(self) -> None:
         if self.ground_distance is not None:
