@@ -388,7 +388,8 @@ def _sim_case(job: tuple) -> dict:
         plumb_lines.USE_STRAIGHT = with_lines == "all"
 
         line_rng = np.random.default_rng([seed, index, 7])
-        lines = scene_segments(line_rng, crowd.camera, n_vertical=int(line_rng.integers(0, 21)))
+        lines = scene_segments(line_rng, crowd.camera, n_vertical=int(line_rng.integers(0, 21)),
+                               tilt_sd_deg=clip.get("edge_tilt_sd", 0.3))  # fmt: skip
     t0 = time.process_time()
     res = self_calibrate(crowd.frames, crowd.image_size, bootstrap=bootstrap, lines=lines)
     h, p, r = simple_pose_of(crowd.camera)
@@ -425,7 +426,8 @@ def sim_rows(args: argparse.Namespace) -> list[dict]:
 
     people, choices = args.people
     motion = Motion(args.standing, args.speed_scale)
-    clip = {"frames": args.frames, "fps": args.fps, "motion": motion}
+    clip = {"frames": args.frames, "fps": args.fps, "motion": motion,
+            "edge_tilt_sd": args.edge_tilt_sd}  # fmt: skip
     cams = draw_cameras(np.random.default_rng(args.seed), args.sim, people, choices,
                         args.lens_fraction, level=args.level)  # fmt: skip
     jobs = [
@@ -650,6 +652,13 @@ def main() -> None:
         help="--sim: give every camera a scene of straight edges (0-20 vertical structures, "
         "ground lines and clutter; mtvideo.synth.scene_lines); --clip: read the clip's own "
         "edges; 'vertical': fit only the vertical edges, not the straightness of long ones",
+    )
+    ap.add_argument(
+        "--edge-tilt-sd",
+        type=float,
+        default=0.3,
+        help="--sim --scene-lines: each vertical structure's tilt off plumb (degrees, one spread; "
+        "the fit assumes 0.3); larger: edges less precise than the fit takes them to be",
     )
     ap.add_argument(
         "--principal-sd",
