@@ -29,7 +29,7 @@ def _changed() -> ProcessSettings:
         tracker=TrackerSettings(
             "other", 0.5, False, False, {"max_age": 40}, False, 2.0, BoxPadding(0.2, 0.1, 0.3)
         ),
-        camera=CameraSettings(Path("c.json"), False, 1.8, 50.0, 4.0, "10,500,600,480,7.5", True),
+        camera=CameraSettings(Path("c.json"), False, 1.8, 50.0, 4.0, "10,500,600,480,7.5", False),
         model=ModelSettings(
             Path("m.pt"),
             False,
