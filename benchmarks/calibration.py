@@ -16,6 +16,7 @@ docs/calibration.md.
     python benchmarks/calibration.py ... --lens-bic             # the lens only where it pays
     python benchmarks/calibration.py ... --face-sd 0.086        # refit: the facing prior
     python benchmarks/calibration.py ... --k1-max 0.05          # refit: the largest fitted k1
+    python benchmarks/calibration.py ... --stature-prior gauss  # ablation: a Gaussian stature row
     python benchmarks/calibration.py --sim 200 [--people 5-40] [--level 20] [--workers 2]
                                                                 # the generalization test
     python benchmarks/calibration.py --sim 100 --level 0 --frames 12 --fps 7 [--people 5-8]
@@ -468,7 +469,7 @@ def sim_rows(args: argparse.Namespace) -> list[dict]:
 def fit_settings(args: argparse.Namespace) -> dict:
     """The ablations' settings of :mod:`mtvideo.calibration.people`, passed to every worker
     process with its job (a pool need not fork the parent's module state)."""
-    from mtvideo.calibration import motion, people
+    from mtvideo.calibration import motion, people, stature_prior
 
     return {
         "USE_FACING": not args.no_facing,
@@ -480,6 +481,7 @@ def fit_settings(args: argparse.Namespace) -> dict:
         "LENS_BIC": args.lens_bic or people.LENS_BIC,
         "FACE_SD": people.FACE_SD if args.face_sd is None else args.face_sd,
         "K1_MAX": people.K1_MAX if args.k1_max is None else args.k1_max,
+        "stature_prior.FORM": args.stature_prior or stature_prior.FORM,
     }
 
 
@@ -608,6 +610,8 @@ def main() -> None:
     ap.add_argument("--face-sd", type=float,
                     help="refit: the head-offset prior spread (people.FACE_SD)")  # fmt: skip
     ap.add_argument("--k1-max", type=float, help="refit: the largest fitted k1 (people.K1_MAX)")
+    ap.add_argument("--stature-prior", choices=("mixture", "mixture-soft-l1", "gauss"),
+                    help="ablation: the statures' prior rows (stature_prior.FORM)")  # fmt: skip
     ap.add_argument(
         "--no-facing",
         action="store_true",

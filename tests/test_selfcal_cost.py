@@ -4,9 +4,10 @@ thinning of a long clip's observations and the linearised bootstrap (simulated c
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from scipy.optimize._numdiff import approx_derivative
 
-from mtvideo.calibration import people, self_calibrate
+from mtvideo.calibration import people, self_calibrate, stature_prior
 from mtvideo.calibration.observation_stream import extract
 from mtvideo.calibration.observations import collapse_static, thin
 from mtvideo.calibration.people_jacobian import jacobian
@@ -22,7 +23,10 @@ def _crowd_observations(n_people: int, frames: int, seed: int = 1):
     return crowd, obs
 
 
-def test_analytic_jacobian_matches_finite_differences():
+@pytest.mark.parametrize("form", ["mixture", "gauss"])
+def test_analytic_jacobian_matches_finite_differences(monkeypatch, form):
+    """Exact at statures far from the prior too (children, tall adults: the mixture's rows)."""
+    monkeypatch.setattr(stature_prior, "FORM", form)
     crowd, obs = _crowd_observations(8, 20)
     f, p, r, h = people.initial_camera(obs, crowd.image_size, 1.7)
     ground, ok = people._initial_ground(obs, crowd.image_size, f, p, r, h, 1.7)
@@ -32,7 +36,7 @@ def test_analytic_jacobian_matches_finite_differences():
     rng = np.random.default_rng(0)
     x = np.r_[
         np.log(f), p, r, np.log(h), ground[:, 0], ground[:, 1],
-        np.full(obs.n_tracks, np.log(1.7)), rng.normal(0, 0.03, prob.n_face), -0.1,
+        np.log(1.7) + rng.normal(0, 0.2, obs.n_tracks), rng.normal(0, 0.03, prob.n_face), -0.1,
     ]  # fmt: skip
     exact = jacobian(prob, x, people.FACE_SD, people.K1_PRIOR_SD).toarray()
     numeric = approx_derivative(prob.residuals, x, method="3-point")
@@ -64,11 +68,13 @@ def test_a_long_clip_fits_on_a_bounded_sample_and_agrees_with_a_short_one():
 
 
 def test_linearised_bootstrap_spread_shrinks_with_more_people():
-    """The people's influence is a real spread: ten times the people, a tighter focal length."""
+    """The people's influence is a real spread: ten times the people, a tighter focal length.
+    (With the statures' mixture prior the 5-person spread is 5.7 % of the focal, its error
+    5.4 %; with the Gaussian row it was 7.7 %, error 5.3 %; 40 people: 4.0 % either way.)"""
     rel = {}
     for n in (5, 40):
         crowd = simulated_crowd(np.random.default_rng(7), 8.0, 25.0, 0.0, 50.0, n_people=n)
         res = self_calibrate(crowd.frames, crowd.image_size, bootstrap=400)
         assert res.spread["focal_px"] is not None
         rel[n] = res.spread["focal_px"] / res.estimate["focal_px"]
-    assert rel[40] < 0.6 * rel[5], rel
+    assert rel[40] < 0.75 * rel[5], rel

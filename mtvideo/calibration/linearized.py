@@ -20,14 +20,20 @@ from scipy.sparse.linalg import splu
 _DAMPING = 1e-9
 
 
-def robust_scores(fun: np.ndarray, loss: str, f_scale: float) -> np.ndarray:
+def robust_scores(
+    fun: np.ndarray, loss: str, f_scale: float, plain: np.ndarray | None = None
+) -> np.ndarray:
     """Per residual, the factor that turns a row of least_squares' loss-scaled Jacobian into
-    that residual's gradient share: ``rho'(z) f / sqrt(rho'(z) + 2 z rho''(z))``."""
+    that residual's gradient share: ``rho'(z) f / sqrt(rho'(z) + 2 z rho''(z))``; the rows
+    ``plain`` (indices) were fitted without the robust loss (``sparse_lm.solve``)."""
     if loss == "linear":
         return fun.copy()
     if loss == "soft_l1":
         z = (fun / f_scale) ** 2
-        return fun * (1.0 + z) ** 0.25
+        out = fun * (1.0 + z) ** 0.25
+        if plain is not None:
+            out[plain] = fun[plain]
+        return out
     raise ValueError(f"no linearised uncertainty for loss {loss!r}")
 
 
@@ -39,11 +45,12 @@ def person_influence(
     columns: np.ndarray,
     loss: str,
     f_scale: float,
+    plain: np.ndarray | None = None,
 ) -> np.ndarray:
     """(n_clusters, len(columns)): each person's influence ``A s_c`` on the parameters
     ``columns``, from least_squares' loss-scaled Jacobian ``jac`` (sparse, M × P) and residuals
     ``fun`` (M,) at the solution; ``cluster`` (M,) names each residual's person (-1: a prior of
-    no person)."""
+    no person); ``plain`` the rows fitted without the robust loss."""
     J = csc_matrix(jac)
     H = (J.T @ J).tocsc()
     d = H.diagonal()
@@ -51,7 +58,7 @@ def person_influence(
     E = np.zeros((H.shape[0], len(columns)))
     E[columns, np.arange(len(columns))] = 1.0
     X = splu(H.tocsc()).solve(E)  # columns of H⁻¹ = rows of A (H is symmetric)
-    Z = np.asarray(J @ X) * robust_scores(fun, loss, f_scale)[:, None]
+    Z = np.asarray(J @ X) * robust_scores(fun, loss, f_scale, plain)[:, None]
     out = np.zeros((n_clusters, len(columns)))
     keep = cluster >= 0
     np.add.at(out, cluster[keep], Z[keep])

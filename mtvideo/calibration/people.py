@@ -15,12 +15,14 @@
    searched range. The camera height puts the median relative stature at the stature prior.
 3. **Refinement**: all head, shoulder, hip and ankle points of all observations reprojected,
    with the focal, pitch, roll and height, every observation's ground point and every person's
-   stature free, the statures tied to the prior (1.70 ± 0.09 m), residuals in units of each
-   point's expected spread and a soft-L1 loss (sitting, bending, cyclists, children and bad
-   keypoints are outliers). The final pass moves each walker's head, shoulders and ankles along
-   their walking direction (``PART_OFFSETS``), and gives each person who stands a facing
-   direction of their own (``FACE_SD``): their head sits in front of the body axis the same way
-   in every frame, which unmodelled turns the verticals of a crowd with a few people standing.
+   stature free, the statures tied to the prior by a mixture (adults 1.70 ± 0.09 m and a broad
+   component: children and odd tracks barely pull, :mod:`mtvideo.calibration.stature_prior`),
+   residuals in units of each point's expected spread and a soft-L1 loss on the points
+   (sitting, bending, cyclists, children and bad keypoints are outliers). The final pass moves
+   each walker's head, shoulders and ankles along their walking direction (``PART_OFFSETS``),
+   and gives each person who stands a facing direction of their own (``FACE_SD``): their head
+   sits in front of the body axis the same way in every frame, which unmodelled turns the
+   verticals of a crowd with a few people standing.
    Both passes fit the lens's radial distortion too (``FIT_LENS``, one coefficient with a prior
    on a pinhole; with ``LENS_BIC`` the final pass is refitted as a pinhole and the lens kept
    only where BIC prefers it): the principal point stays at the image centre. Both run to
@@ -39,7 +41,7 @@ import numpy as np
 from scipy.optimize import minimize
 from scipy.sparse import csr_matrix, vstack
 
-from mtvideo.calibration import sparse_lm
+from mtvideo.calibration import sparse_lm, stature_prior
 from mtvideo.calibration.geometry import rotations
 from mtvideo.calibration.linearized import person_influence
 from mtvideo.calibration.motion import steady_walking
@@ -356,6 +358,10 @@ class _Problem:
         self.track = obs.track[self.obs_i]
         self.log_prior = math.log(stature_m)
         self.log_sd = stature_sd / stature_m
+        # the stature rows: the mixture's are negative log-likelihoods, fitted without the loss
+        self.mixture = stature_prior.FORM in ("mixture", "mixture-soft-l1")
+        plain = stature_prior.FORM == "mixture"
+        self.plain_rows = 2 * len(self.obs_i) + np.arange(self.t if plain else 0)
         offsets = np.asarray(PART_OFFSETS)
         if heading is None or speed is None:
             heading, speed = np.zeros((self.n, 2)), np.zeros(self.n)
@@ -416,11 +422,23 @@ class _Problem:
 
     def residuals(self, x: np.ndarray) -> np.ndarray:
         r = (self.project(x) - self.uv) / self.sigma[:, None]
-        prior = (self.unpack(x)[3] - self.log_prior) / self.log_sd
+        prior = self.stature_rows(self.unpack(x)[3])
         face = self.face(x).ravel()[: self.n_face] / FACE_SD
         lens = np.array([self.k1(x) / K1_PRIOR_SD])[: self.n_lens]
         extra = [b.residuals(self, x) for b in self.blocks]
         return np.concatenate([r.ravel(), prior, face, lens, *extra])
+
+    def stature_rows(self, log_h: np.ndarray) -> np.ndarray:
+        """(T,) the statures' prior rows: the mixture (:mod:`stature_prior`) or a Gaussian."""
+        d = log_h - self.log_prior
+        return stature_prior.residual(d, self.log_sd) if self.mixture else d / self.log_sd
+
+    def stature_slopes(self, log_h: np.ndarray) -> np.ndarray:
+        """(T,) d stature row / d log H."""
+        d = log_h - self.log_prior
+        if self.mixture:
+            return stature_prior.derivative(d, self.log_sd)
+        return np.full(len(d), 1.0 / self.log_sd)
 
     def jacobian(self, x: np.ndarray) -> csr_matrix:
         """d residuals / d x: the people's rows analytic, then each block's."""
@@ -482,6 +500,7 @@ def refine(
         (lo, hi),
         loss=loss,
         f_scale=_FSCALE,
+        plain=prob.plain_rows,
     )
     g, X, Y, logH = prob.unpack(sol.x)
     err = prob.project(sol.x) - prob.uv
@@ -530,7 +549,9 @@ def _influence(prob: _Problem, sol, loss: str) -> np.ndarray:
         prob.block_clusters(),
     ]
     columns = np.r_[0:4, [prob._lens_col] * prob.n_lens].astype(int)
-    inf = person_influence(sol.jac, sol.fun, cluster, prob.n_units, columns, loss, _FSCALE)
+    inf = person_influence(
+        sol.jac, sol.fun, cluster, prob.n_units, columns, loss, _FSCALE, prob.plain_rows
+    )
     return inf if prob.n_lens else np.c_[inf, np.zeros(len(inf))]
 
 

@@ -90,7 +90,7 @@ def jacobian(prob, x: np.ndarray, face_sd: float, k1_prior_sd: float) -> csr_mat
     prior_rows = base + np.arange(t)
     row = np.r_[row, prior_rows]
     col = np.r_[col, 4 + 2 * n + np.arange(t)]
-    val = np.r_[val, np.full(t, 1.0 / prob.log_sd)]
+    val = np.r_[val, prob.stature_slopes(logH)]
     if prob.n_face:
         row = np.r_[row, base + t + np.arange(prob.n_face)]
         col = np.r_[col, 4 + 2 * n + t + np.arange(prob.n_face)]

@@ -49,17 +49,30 @@ class Solution:
     cost: float = math.nan
 
 
-def _loss(f: np.ndarray, loss: str, f_scale: float) -> tuple[float, np.ndarray, np.ndarray]:
-    """(cost, ρ'(z), ρ'(z) + 2zρ''(z)) of residuals ``f``, with SciPy's scaling of the loss."""
+def _robust(f: np.ndarray, loss: str, f_scale: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per residual (cost, ρ'(z), ρ'(z) + 2zρ''(z)), with SciPy's scaling of the loss."""
     if loss == "linear":
         one = np.ones_like(f)
-        return 0.5 * float(f @ f), one, one
+        return 0.5 * f * f, one, one
     if loss == "soft_l1":
         with np.errstate(over="ignore"):  # a wild trial step: infinite cost, rejected
             z = (f / f_scale) ** 2
             s = np.sqrt(1.0 + z)
-            return float(f_scale**2 * np.sum(s - 1.0)), 1.0 / s, 1.0 / (s * s * s)
+            return f_scale**2 * (s - 1.0), 1.0 / s, 1.0 / (s * s * s)
     raise ValueError(f"unknown loss {loss!r}")
+
+
+def _loss(
+    f: np.ndarray, loss: str, f_scale: float, plain: np.ndarray | None = None
+) -> tuple[float, np.ndarray, np.ndarray]:
+    """(cost, ρ'(z), ρ'(z) + 2zρ''(z)) of residuals ``f``; the ``plain`` rows (indices) keep
+    a linear loss whatever ``loss`` is (a residual that is already a negative log-likelihood,
+    :mod:`mtvideo.calibration.stature_prior`)."""
+    cost, w, curv = _robust(f, loss, f_scale)
+    if plain is not None and len(plain) and loss != "linear":
+        cost, w, curv = cost.copy(), w.copy(), curv.copy()
+        cost[plain], w[plain], curv[plain] = 0.5 * f[plain] ** 2, 1.0, 1.0
+    return float(np.sum(cost)), w, curv
 
 
 def _step(
@@ -117,13 +130,15 @@ def solve(
     loss: str = "soft_l1",
     f_scale: float = 1.0,
     max_steps: int = MAX_STEPS,
+    plain: np.ndarray | None = None,
 ) -> Solution:
     """Minimise ``Σ ρ(fun(x)²)`` from ``x0`` within the box ``bounds`` until the cost stops
-    falling (relative decrease below ``_FTOL``) or ``max_steps`` evaluations."""
+    falling (relative decrease below ``_FTOL``) or ``max_steps`` evaluations; the rows
+    ``plain`` (indices) count as squares, without the robust loss."""
     lo, hi = bounds
     x = np.clip(np.asarray(x0, np.float64), lo, hi)
     f = fun(x)
-    cost, w, curv = _loss(f, loss, f_scale)
+    cost, w, curv = _loss(f, loss, f_scale, plain)
     J = jac(x)
     lam, nu, nfev, converged = _LAMBDA0, 2.0, 1, False
     while nfev < max_steps:
@@ -132,7 +147,7 @@ def solve(
         with np.errstate(over="ignore", invalid="ignore"):  # a wild trial: non-finite, rejected
             f_new = fun(trial)
         nfev += 1
-        cost_new, w_new, curv_new = _loss(f_new, loss, f_scale)
+        cost_new, w_new, curv_new = _loss(f_new, loss, f_scale, plain)
         gain = (cost - cost_new) / predicted if predicted > 0 else -1.0
         if np.isfinite(cost_new) and cost_new <= cost and gain > 0:
             done = cost - cost_new <= _FTOL * max(cost, 1e-300)
