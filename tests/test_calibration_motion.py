@@ -121,7 +121,7 @@ def test_the_benchmark_flags_reach_a_worker_process(monkeypatch):
     monkeypatch.setattr(people, "USE_MOTION", people.USE_MOTION)
     monkeypatch.setattr(motion, "FORM", motion.FORM)
     parsed = {"no_facing": False, "no_lens": False, "k1_prior_sd": None, "lens_bic": False,
-              "face_sd": None, "k1_max": None}  # fmt: skip
+              "face_sd": None, "k1_max": None, "stature_prior": None}  # fmt: skip
     args = type("Args", (), {**parsed, "no_motion": False, "motion_form": "accel"})()
     settings = bench.fit_settings(args)
     bench.apply_settings(settings)
@@ -130,3 +130,10 @@ def test_the_benchmark_flags_reach_a_worker_process(monkeypatch):
     args.no_motion = True
     bench.apply_settings(bench.fit_settings(args))
     assert people.USE_MOTION is False and people.default_cues() == ()
+    # --stature-prior too (the statures' prior rows, calibration/stature_prior.py)
+    from mtvideo.calibration import stature_prior
+
+    monkeypatch.setattr(stature_prior, "FORM", stature_prior.FORM)
+    args.stature_prior = "gauss"
+    bench.apply_settings(bench.fit_settings(args))
+    assert stature_prior.FORM == "gauss"
