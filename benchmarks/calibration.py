@@ -26,6 +26,9 @@ docs/calibration.md.
     python benchmarks/calibration.py --sim 80 ... --scene-lines [vertical|all] [--principal-sd 0.03]
                                                                 # ... with a scene of edges
     python benchmarks/calibration.py --clip --poses FILE --scene-lines vertical
+    python benchmarks/calibration.py --sim 60 --level 0 --switch-off stature [--switch-off lean]
+                                                                # the error budget: a simulated
+                                                                # effect off (sim_effects.py)
 
 The simulator draws ``--n`` cameras (height 1.5–10 m; pitch 0–35°, below 4 m at most the half
 vertical FOV so that whole adults are in view; horizontal FOV 30–90°; roll −5…5°; 1280×720) with
@@ -71,6 +74,9 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))  # its helpers, also when loaded by path (tests)
+
+from sim_effects import EFFECTS  # noqa: E402
 
 from mtvideo.calibration import self_calibrate, simple_pose_of  # noqa: E402
 from mtvideo.calibration.geometry import hfov_from_focal  # noqa: E402
@@ -366,7 +372,10 @@ def _sim_case(job: tuple) -> dict:
 
     index, seed, cam, eth_ucy, bootstrap, redraw, settings, with_lines, principal_sd, clip = job
     apply_settings(settings)
-    shape = {"frames": clip["frames"], "fps": clip["fps"], "motion": clip["motion"]}
+    from sim_effects import switch_off
+
+    shape = {"frames": clip["frames"], "fps": clip["fps"], "motion": clip["motion"],
+             **switch_off(clip.get("switch_off", ()))}  # fmt: skip
     # the principal point's offset from a generator of its own: the same cameras otherwise
     offset = np.random.default_rng([seed, index, 11]).normal(0.0, principal_sd, 2)
     offset = (float(offset[0]), float(offset[1])) if principal_sd else (0.0, 0.0)
@@ -428,7 +437,7 @@ def sim_rows(args: argparse.Namespace) -> list[dict]:
     people, choices = args.people
     motion = Motion(args.standing, args.speed_scale)
     clip = {"frames": args.frames, "fps": args.fps, "motion": motion,
-            "edge_tilt_sd": args.edge_tilt_sd}  # fmt: skip
+            "edge_tilt_sd": args.edge_tilt_sd, "switch_off": tuple(args.switch_off)}  # fmt: skip
     cams = draw_cameras(np.random.default_rng(args.seed), args.sim, people, choices,
                         args.lens_fraction, level=args.level)  # fmt: skip
     jobs = [
@@ -656,6 +665,15 @@ def main() -> None:
         help="--sim: give every camera a scene of straight edges (0-20 vertical structures, "
         "ground lines and clutter; mtvideo.synth.scene_lines); --clip: read the clip's own "
         "edges; 'vertical': fit only the vertical edges, not the straightness of long ones",
+    )
+    ap.add_argument(
+        "--switch-off",
+        action="append",
+        default=[],
+        choices=EFFECTS,
+        metavar="EFFECT",
+        help="--sim: switch a simulated effect off, for the error budget (repeatable; "
+        f"{', '.join(EFFECTS)}: benchmarks/sim_effects.py)",
     )
     ap.add_argument(
         "--edge-tilt-sd",
