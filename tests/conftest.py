@@ -6,6 +6,7 @@ the example clip is copied into ``examples/`` because the README demo needs it o
 
 from __future__ import annotations
 
+import signal
 from pathlib import Path
 
 import pytest
@@ -45,3 +46,19 @@ def short_poses(tmp_path_factory, example_clip) -> Path:
     result = CliRunner().invoke(app, args, catch_exceptions=False)
     assert result.exit_code == 0, result.output
     return out
+
+
+@pytest.fixture(autouse=True)
+def _sigint_left_as_found():
+    """Every test leaves SIGINT as it found it: a child process inherits an ignored or blocked
+    SIGINT across exec, and the Ctrl-C tests (tests/test_reliability_interrupt.py) would then
+    start an ``mtvideo`` that never sees the Ctrl-C."""
+    before = signal.getsignal(signal.SIGINT)
+    blocked = signal.SIGINT in signal.pthread_sigmask(signal.SIG_BLOCK, [])
+    yield
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN and before is not signal.SIG_IGN:
+        signal.signal(signal.SIGINT, before)
+        pytest.fail(f"the test left SIGINT ignored (its handler was {before!r})")
+    if not blocked and signal.SIGINT in signal.pthread_sigmask(signal.SIG_BLOCK, []):
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, [signal.SIGINT])
+        pytest.fail("the test left SIGINT blocked in the main thread")

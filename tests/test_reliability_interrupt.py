@@ -33,11 +33,19 @@ def _temporary_files(out: Path) -> list[Path]:
     ]
 
 
+def _as_a_terminal_starts_it() -> None:
+    """In the child before exec: SIGINT at its default and not blocked, as a shell starts a
+    foreground job, whatever the test runner's process inherited or a library left blocked."""
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, [signal.SIGINT])
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _interrupt_while_writing(args: list[str], out: Path) -> subprocess.CompletedProcess:
     env = dict(os.environ, OMP_NUM_THREADS="1")
     proc = subprocess.Popen([sys.executable, "-m", "mtvideo", "-q", *args], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)  # fmt: skip
+                            start_new_session=True,
+                            preexec_fn=_as_a_terminal_starts_it)  # fmt: skip
     deadline = time.time() + 300
     while time.time() < deadline and proc.poll() is None and not _temporary_files(out):
         time.sleep(0.1)
