@@ -68,9 +68,8 @@ def _loss(
     """(cost, ρ'(z), ρ'(z) + 2zρ''(z)) of residuals ``f``; the ``plain`` rows (indices) keep
     a linear loss whatever ``loss`` is (a residual that is already a negative log-likelihood,
     :mod:`mtvideo.calibration.stature_prior`)."""
-    cost, w, curv = _robust(f, loss, f_scale)
+    cost, w, curv = _robust(f, loss, f_scale)  # fresh arrays: set in place
     if plain is not None and len(plain) and loss != "linear":
-        cost, w, curv = cost.copy(), w.copy(), curv.copy()
         cost[plain], w[plain], curv[plain] = 0.5 * f[plain] ** 2, 1.0, 1.0
     return float(np.sum(cost)), w, curv
 
